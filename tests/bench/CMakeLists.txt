@@ -21,3 +21,14 @@ add_executable(compare
   regret_svg.cc
 )
 target_link_libraries(compare PRIVATE gaitopt_server_core gaitopt_sim_model CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# The bo_suite benchmark (tests/bench/bo_suite.py): an agent answering trials from a known noisy test
+# function, so ucl runs through the real server over DDS. Its --quick run is a smoke test of the path.
+add_executable(bo_function_agent
+  bo_function_agent.cc
+)
+target_link_libraries(bo_function_agent PRIVATE gaitopt_agent CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
+add_test(NAME bench.bo_suite_quick
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bo_suite.py --quick --bindir ${PROJECT_BINARY_DIR}
+                 --srcdir ${PROJECT_SOURCE_DIR} --domain 130 --json ${CMAKE_CURRENT_BINARY_DIR}/bo_suite_quick.json)
+set_tests_properties(bench.bo_suite_quick PROPERTIES TIMEOUT 180 LABELS integration)
