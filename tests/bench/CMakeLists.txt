@@ -1,4 +1,5 @@
-# Benchmarks: executables printing JSON; not registered as ctest tests.
+# Benchmarks: executables printing JSON; not registered as ctest tests (only the unit test of the paired
+# statistics that compare reports is).
 add_executable(sim_bench
   sim_bench.cc
 )
@@ -14,6 +15,22 @@ add_executable(gp_bench
   gp_bench.cc
 )
 target_link_libraries(gp_bench PRIVATE gaitopt_gp CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# The statistics of a paired comparison (Wilcoxon signed-rank, medians, convergence trial).
+add_library(gaitopt_paired_stats STATIC
+  paired_stats.cc
+)
+target_include_directories(gaitopt_paired_stats PUBLIC ${PROJECT_SOURCE_DIR})
+
+add_executable(paired_stats_test
+  paired_stats_test.cc
+)
+target_link_libraries(paired_stats_test PRIVATE gaitopt_paired_stats GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(paired_stats_test PRIVATE GAITOPT_GOLDEN_DIR="${PROJECT_SOURCE_DIR}/tests/golden")
+gtest_discover_tests(paired_stats_test)
+# The golden values are what scipy.stats.wilcoxon makes from the committed script.
+add_test(NAME golden.paired_stats_reproducible
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/golden/make_paired_stats_golden.py --check)
 
 # The paper's comparison (Table II, Fig. 4) on the simulated robot; docs/RESULTS.md quotes it.
 add_executable(compare
