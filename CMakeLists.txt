@@ -29,6 +29,7 @@ find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
 find_package(spdlog REQUIRED)
+find_package(Boost 1.74 REQUIRED)  # header-only: Boost.Math distributions, Boost.Random Sobol
 
 add_compile_definitions(GAITOPT_VERSION="${PROJECT_VERSION}")
 

@@ -12,10 +12,11 @@ add_library(gaitopt_server_core
   scheduler.cc
   study.cc
   ucl.cc
+  ucl_model.cc
   ucl_index.cc
 )
 target_include_directories(gaitopt_server_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(gaitopt_server_core PUBLIC gaitopt_gait gaitopt_gp gaitopt_storage nlohmann_json::nlohmann_json)
+target_link_libraries(gaitopt_server_core PUBLIC gaitopt_gait gaitopt_gp gaitopt_storage nlohmann_json::nlohmann_json Boost::headers)
 
 add_executable(gaitopt-server server_main.cc service.cc)
 target_link_libraries(gaitopt-server PRIVATE gaitopt_server_core gaitopt_wire)

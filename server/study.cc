@@ -134,7 +134,8 @@ const std::set<std::string>& AnnealingKeys() {
 }
 
 const std::set<std::string>& UclKeys() {
-  static const std::set<std::string> keys = {"policy", "temperature", "refit_every", "fit_starts"};
+  static const std::set<std::string> keys = {"policy",     "temperature",    "refit_every",
+                                             "fit_starts", "prior_model",    "initial_design"};
   return keys;
 }
 
@@ -240,7 +241,7 @@ void ReadTrialAndCost(Reader& r, const json& root, StudyConfig* config) {
 
   const json cost = root.value("cost", json::object());
   if (!r.RequireObject(cost, "cost")) return;
-  r.RejectUnknown(cost, "cost", {"alpha", "harmonics", "window_hz"});
+  r.RejectUnknown(cost, "cost", {"alpha", "harmonics", "window_hz", "noise_sd"});
   const CostSettings cost_defaults;
   config->cost.alpha = r.Number(cost, "alpha", "cost", cost_defaults.alpha, 0.0, 1.0);
   config->cost.harmonics = r.Integer(cost, "harmonics", "cost", cost_defaults.harmonics, 1, 50);
@@ -251,6 +252,7 @@ void ReadTrialAndCost(Reader& r, const json& root, StudyConfig* config) {
     if (range.name == "frequency_hz") lowest_frequency = range.lower;
   config->cost.window_hz =
       r.Number(cost, "window_hz", "cost", cost_defaults.window_hz, 0.0, lowest_frequency, true, true);
+  config->noise_sd = r.Number(cost, "noise_sd", "cost", 0.0, 0.0, 1e6);
 }
 
 void ReadBudgetAndPrior(Reader& r, const json& root, StudyConfig* config) {
@@ -370,6 +372,12 @@ void ReadUcl(Reader& r, const json& root, StudyConfig* config) {
   settings.temperature = r.Number(algorithm, "temperature", "algorithm", defaults.temperature, 0.0, 1e3, true);
   settings.refit_every = r.Integer(algorithm, "refit_every", "algorithm", defaults.refit_every, 0, 100000);
   settings.fit_starts = r.Integer(algorithm, "fit_starts", "algorithm", defaults.fit_starts, 5, 100);
+  settings.prior_model = r.String(algorithm, "prior_model", "algorithm", defaults.prior_model);
+  if (!r.failed() && settings.prior_model != "affine" && settings.prior_model != "plain")
+    return r.Fail("algorithm.prior_model", "must be one of affine, plain; got '" + settings.prior_model + "'");
+  const int dims = static_cast<int>(config->space.size());
+  const int design = config->prior_study ? 0 : static_cast<int>(std::min<std::int64_t>(2 * dims, arms));
+  settings.initial_design = r.Integer(algorithm, "initial_design", "algorithm", design, 0, 1000);
 }
 
 void WriteUcl(const StudyConfig& config, json* algorithm) {
@@ -378,6 +386,8 @@ void WriteUcl(const StudyConfig& config, json* algorithm) {
   if (config.ucl.policy == "softmax") (*algorithm)["temperature"] = config.ucl.temperature;
   (*algorithm)["refit_every"] = config.ucl.refit_every;
   (*algorithm)["fit_starts"] = config.ucl.fit_starts;
+  (*algorithm)["prior_model"] = config.ucl.prior_model;
+  (*algorithm)["initial_design"] = config.ucl.initial_design;
 }
 
 void WriteNelderMead(const StudyConfig& config, json* algorithm) {
@@ -468,6 +478,7 @@ std::string StudyToJson(const StudyConfig& config) {
                    {"settle_s", config.trial.settle_s},
                    {"lease_grace_s", config.trial.lease_grace_s}};
   root["cost"] = {{"alpha", config.cost.alpha}, {"harmonics", config.cost.harmonics}, {"window_hz", config.cost.window_hz}};
+  if (config.noise_sd > 0.0) root["cost"]["noise_sd"] = config.noise_sd;
   if (config.prior_study) root["prior"] = {{"study", *config.prior_study}};
   return root.dump();
 }

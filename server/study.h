@@ -58,12 +58,17 @@ struct AnnealingSettings {
 
 // "algorithm" settings of a ucl study (DESIGN §6; server/ucl.h says how they are used).
 struct UclSettings {
-  // "argmax": the arm with the largest UCL index Q (ties: lowest arm index). "softmax": an arm drawn with
-  // probability proportional to exp((Q - max Q) / temperature), from the study's seed.
+  // "argmax": the arm with the largest UCL index Q (ties drawn from the study's seed). "softmax": an arm
+  // drawn with probability proportional to exp((Q - max Q) / temperature), from the study's seed.
   std::string policy = "argmax";
   double temperature = 0.1;  // softmax only; in standardised reward units, > 0
-  int refit_every = 0;       // 0: never refit the hyper-parameters; k: refit after every k-th observation
-  int fit_starts = 5;        // seeded L-BFGS starts of every hyper-parameter fit (prior and refits)
+  int refit_every = 1;       // 0: never refit the hyper-parameters; k: refit after every k-th observation
+  int fit_starts = 5;        // L-BFGS starts of every hyper-parameter fit (prior and refits)
+  // With a prior study: "affine" (robot = rho * sim + b + discrepancy) or "plain" (the paper's: the
+  // simulation's posterior mean as the prior mean). Ignored without a prior.
+  std::string prior_model = "affine";
+  // Space-filling arms the study starts with; -1 until ParseStudy resolves it: 2 d without a prior, 0 with.
+  int initial_design = -1;
 };
 
 struct StudyConfig {
@@ -79,6 +84,9 @@ struct StudyConfig {
   BuehlerGait gait;  // fixed gait settings; searched fields are overwritten per point
   TrialSettings trial;
   CostSettings cost;
+  // cost.noise_sd: the trial-to-trial sd of C at a fixed gait as the lab knows it (cost units), a floor for
+  // the GP's noise; 0 when not stated.
+  double noise_sd = 0.0;
   std::optional<std::string> prior_study;
 
   // Number of arms of the grid (product of steps).

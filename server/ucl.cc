@@ -18,14 +18,6 @@ using nlohmann::json;
 // Rows of the grid per kernel block when computing the prior mean: bounds its rows x n workspace.
 constexpr Eigen::Index kPredictWorkspaceDoubles = 4 << 20;
 
-gp::MaternHyper DefaultHyper(int dims) {
-  gp::MaternHyper hyper;
-  hyper.length_scales = Eigen::VectorXd::Constant(dims, kUclDefaultLengthScale);
-  hyper.signal_variance = kUclDefaultSignalVariance;
-  hyper.noise_variance = kUclDefaultNoiseVariance;
-  return hyper;
-}
-
 // The prior GP's posterior mean at every arm, K(grid, X) (K(X, X) + N)^-1 y: one Cholesky of the n prior
 // arms, then kernel blocks of grid rows times that vector (the prior's variance is not needed).
 Result<Eigen::VectorXd> PriorMeanOverGrid(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
@@ -47,238 +39,230 @@ Result<Eigen::VectorXd> PriorMeanOverGrid(const Eigen::MatrixXd& x, const Eigen:
   return mean;
 }
 
-// The prior arms the hyper-parameters are fitted on: all of them up to kUclPriorFitArms, otherwise that
-// many drawn without replacement (seeded), in arm order. Each likelihood evaluation of the fit is O(n^3).
-std::vector<Eigen::Index> PriorFitSubset(Eigen::Index arms, std::uint64_t seed) {
-  std::vector<Eigen::Index> all(static_cast<std::size_t>(arms));
-  for (Eigen::Index i = 0; i < arms; ++i) all[static_cast<std::size_t>(i)] = i;
-  if (arms <= kUclPriorFitArms) return all;
-  SplitMix64 rng(seed ^ 0x70726f722d666974ULL);
-  for (Eigen::Index i = 0; i < kUclPriorFitArms; ++i) {  // partial Fisher-Yates
-    const auto remaining = static_cast<std::uint64_t>(arms - i);
-    const auto pick = i + static_cast<Eigen::Index>(rng.Next() % remaining);
-    std::swap(all[static_cast<std::size_t>(i)], all[static_cast<std::size_t>(pick)]);
-  }
-  all.resize(static_cast<std::size_t>(kUclPriorFitArms));
-  std::sort(all.begin(), all.end());
-  return all;
+// The mode of a hyper-parameter prior: a deterministic start of every fit.
+gp::MaternHyper ModeOf(const gp::HyperPrior& prior) {
+  gp::MaternHyper mode;
+  mode.length_scales = prior.log_length_scale_mean.array().exp().matrix();
+  mode.signal_variance = std::exp(prior.log_signal_variance_mean);
+  mode.noise_variance = std::exp(prior.log_noise_variance_mean);
+  return mode;
 }
+
+constexpr std::uint64_t kPriorFitSeed = 0x7072696f72ULL;
 
 }  // namespace
 
-// --- ArmGrid -------------------------------------------------------------------------------------------
-
-ArmGrid::ArmGrid(std::vector<ParameterRange> space) : space_(std::move(space)) {
-  for (const ParameterRange& range : space_) arms_ *= range.steps;
-}
-
-std::vector<int> ArmGrid::IndicesOf(int arm) const {
-  std::vector<int> indices(space_.size());
-  for (std::size_t d = space_.size(); d-- > 0;) {
-    indices[d] = arm % space_[d].steps;
-    arm /= space_[d].steps;
-  }
-  return indices;
-}
-
-Point ArmGrid::PointOf(int arm) const {
-  const std::vector<int> indices = IndicesOf(arm);
-  Point point(space_.size());
-  for (std::size_t d = 0; d < space_.size(); ++d) point[d] = space_[d].GridValue(indices[d]);
-  return point;
-}
-
-Eigen::MatrixXd ArmGrid::ScaledRows() const {
-  Eigen::MatrixXd rows(arms_, dims());
-  for (int arm = 0; arm < arms_; ++arm) {
-    const std::vector<int> indices = IndicesOf(arm);
-    for (int d = 0; d < dims(); ++d) rows(arm, d) = static_cast<double>(indices[d]) / (space_[d].steps - 1);
-  }
-  return rows;
-}
-
-std::optional<int> ArmGrid::NearestArm(const Point& point) const {
-  if (point.size() != space_.size()) return std::nullopt;
-  int arm = 0;
-  for (std::size_t d = 0; d < space_.size(); ++d) {
-    const ParameterRange& range = space_[d];
-    const double scaled = (point[d] - range.lower) / (range.upper - range.lower);
-    if (!(scaled >= -1e-9 && scaled <= 1.0 + 1e-9)) return std::nullopt;
-    const int index = std::clamp(static_cast<int>(std::lround(scaled * (range.steps - 1))), 0, range.steps - 1);
-    arm = arm * range.steps + index;
-  }
-  return arm;
-}
-
-// --- Prior ---------------------------------------------------------------------------------------------
-
-Result<PriorSummary> SummarisePrior(const PriorData& prior, const ArmGrid& grid) {
-  PriorSummary summary;
-  std::vector<std::pair<int, double>> used;  // arm, reward
-  for (const PriorObservation& observation : prior) {
-    const std::optional<int> arm = grid.NearestArm(observation.point);
-    if (!arm || !std::isfinite(observation.cost)) {
-      ++summary.trials_ignored;
-      continue;
-    }
-    used.emplace_back(*arm, -observation.cost);
-  }
-  summary.trials_used = static_cast<int>(used.size());
-  double sum = 0.0;
-  for (const auto& [arm, reward] : used) sum += reward;
-  summary.reward_mean = used.empty() ? 0.0 : sum / static_cast<double>(used.size());
-  double squares = 0.0;
-  for (const auto& [arm, reward] : used) squares += (reward - summary.reward_mean) * (reward - summary.reward_mean);
-  const double sd = used.empty() ? 0.0 : std::sqrt(squares / static_cast<double>(used.size()));
-  summary.reward_sd = sd > 0.0 ? sd : 1.0;
-  std::map<int, std::pair<double, int>> per_arm;  // arm -> (sum of standardised rewards, runs), arm order
-  for (const auto& [arm, reward] : used) {
-    auto& [total, runs] = per_arm[arm];
-    total += (reward - summary.reward_mean) / summary.reward_sd;
-    ++runs;
-  }
-  for (const auto& [arm, totals] : per_arm) {
-    summary.arms.push_back({arm, totals.first / totals.second, 1.0 / totals.second});
-    summary.runs.push_back(totals.second);
-  }
-  if (summary.arms.size() < 2)
-    return Status::Error("prior study: " + std::to_string(summary.arms.size()) +
-                         " arm(s) of this study's grid have completed prior trials inside the box; the prior fit "
-                         "needs at least 2 (" + std::to_string(summary.trials_ignored) + " trials ignored)");
-  return summary;
-}
-
 // --- UclOptimizer --------------------------------------------------------------------------------------
 
-UclOptimizer::UclOptimizer(const StudyConfig& config, ArmGrid grid, gp::GridPosterior posterior)
-    : config_(config), grid_(std::move(grid)), posterior_(std::move(posterior)), rng_(config.seed) {}
+UclOptimizer::UclOptimizer(const StudyConfig& config, ArmGrid grid)
+    : config_(config), grid_(std::move(grid)), rows_(grid_.ScaledRows()), rng_(config.seed) {
+  sim_mean_ = Eigen::VectorXd::Zero(grid_.arms());
+  hyper_.length_scales = Eigen::VectorXd::Constant(grid_.dims(), kUclLengthScale);
+  hyper_.signal_variance = 1.0;
+  hyper_.noise_variance = kUclRobotNoiseVariance;
+}
 
 Result<std::unique_ptr<UclOptimizer>> UclOptimizer::Create(const StudyConfig& config, const PriorData& prior) {
-  ArmGrid grid(config.space);
-  const Eigen::MatrixXd rows = grid.ScaledRows();
-  gp::MaternHyper hyper = DefaultHyper(grid.dims());
-  Eigen::VectorXd prior_mean = Eigen::VectorXd::Zero(grid.arms());
-  std::optional<PriorSummary> summary;
+  std::unique_ptr<UclOptimizer> optimizer(new UclOptimizer(config, ArmGrid(config.space)));
+  optimizer->hyper_source_ = "default";
   if (config.prior_study || !prior.empty()) {
-    Result<PriorSummary> summarised = SummarisePrior(prior, grid);
-    if (!summarised.ok()) return summarised.status();
-    summary = std::move(summarised).value();
-    const auto n = static_cast<Eigen::Index>(summary->arms.size());
-    Eigen::MatrixXd x(n, grid.dims());
-    Eigen::VectorXd y(n), multipliers(n);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      x.row(i) = rows.row(summary->arms[i].arm);
-      y(i) = summary->arms[i].y;
-      multipliers(i) = summary->arms[i].noise_multiplier;
-    }
-    const std::vector<Eigen::Index> subset = PriorFitSubset(n, config.seed);
-    const auto fit_n = static_cast<Eigen::Index>(subset.size());
-    Eigen::MatrixXd fit_x(fit_n, grid.dims());
-    Eigen::VectorXd fit_y(fit_n), fit_multipliers(fit_n);
-    for (Eigen::Index i = 0; i < fit_n; ++i) {
-      const Eigen::Index row = subset[static_cast<std::size_t>(i)];
-      fit_x.row(i) = x.row(row);
-      fit_y(i) = y(row);
-      fit_multipliers(i) = multipliers(row);
-    }
-    summary->fit_arms = static_cast<int>(fit_n);
-    Result<gp::MaternHyper> fitted = gp::FitHyperparameters(fit_x, fit_y, fit_multipliers, gp::HyperBounds{},
-                                                            config.ucl.fit_starts, config.seed);
-    if (!fitted.ok()) return Status::Error("prior study: hyper-parameter fit failed: " + fitted.message());
-    hyper = *fitted;
-    Result<Eigen::VectorXd> mean = PriorMeanOverGrid(x, y, multipliers, hyper, rows);
-    if (!mean.ok()) return mean.status();
-    prior_mean = std::move(mean).value();
+    if (Status status = optimizer->BuildPrior(prior); !status.ok()) return status;
   }
-  Result<gp::GridPosterior> posterior = gp::GridPosterior::Create(rows, hyper, prior_mean);
-  if (!posterior.ok()) return Status::Error("ucl posterior: " + posterior.message());
-  posterior->Reserve(config.budget + 8);
-  std::unique_ptr<UclOptimizer> optimizer(new UclOptimizer(config, std::move(grid), std::move(posterior).value()));
-  if (summary) {
-    optimizer->reward_mean_ = summary->reward_mean;
-    optimizer->reward_sd_ = summary->reward_sd;
-    optimizer->hyper_source_ = "prior";
-  } else {
-    optimizer->hyper_source_ = "default";
-  }
-  optimizer->prior_ = std::move(summary);
+  const int design = config.ucl.initial_design >= 0 ? config.ucl.initial_design : (optimizer->prior_ ? 0 : 2 * optimizer->grid_.dims());
+  optimizer->design_ = SpaceFillingArms(optimizer->grid_, design, config.seed);
+  optimizer->noise_floor_ = NoiseFloor({}, config.noise_sd, optimizer->reward_sd_);
+  optimizer->hyper_.noise_variance = std::max(optimizer->hyper_.noise_variance, optimizer->noise_floor_);
+  if (Status status = optimizer->RebuildPosterior(); !status.ok())
+    return Status::Error("ucl posterior: " + status.message());
   return optimizer;
 }
 
+Status UclOptimizer::BuildPrior(const PriorData& prior) {
+  Result<PriorSummary> summarised = SummarisePrior(prior, grid_);
+  if (!summarised.ok()) return summarised.status();
+  PriorSummary summary = std::move(summarised).value();
+  const auto n = static_cast<Eigen::Index>(summary.arms.size());
+  Eigen::MatrixXd x(n, grid_.dims());
+  Eigen::VectorXd y(n), multipliers(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const gp::Observation& arm = summary.arms[static_cast<std::size_t>(i)];
+    x.row(i) = rows_.row(arm.arm);
+    y(i) = arm.y;
+    multipliers(i) = arm.noise_multiplier;
+  }
+  const std::vector<Eigen::Index> subset = PriorFitSubset(grid_, summary.arms);
+  const auto fit_n = static_cast<Eigen::Index>(subset.size());
+  Eigen::MatrixXd fit_x(fit_n, grid_.dims());
+  Eigen::VectorXd fit_y(fit_n), fit_multipliers(fit_n);
+  for (Eigen::Index i = 0; i < fit_n; ++i) {
+    const Eigen::Index row = subset[static_cast<std::size_t>(i)];
+    fit_x.row(i) = x.row(row);
+    fit_y(i) = y(row);
+    fit_multipliers(i) = multipliers(row);
+  }
+  summary.fit_arms = static_cast<int>(fit_n);
+  // The prior fit depends on the prior's data only, not on the study's seed: a fixed seed for its starts.
+  gp::FitOptions options;
+  options.bounds = UclBounds(grid_, kUclNoiseFloor);
+  options.prior = gp::HyperPrior::Default(grid_.dims());
+  options.starts_at = {ModeOf(*options.prior), hyper_};
+  options.random_starts = config_.ucl.fit_starts - 1;
+  options.seed = kPriorFitSeed;
+  Result<gp::MaternHyper> fitted = gp::FitHyperparameters(fit_x, fit_y, fit_multipliers, options);
+  if (!fitted.ok()) return Status::Error("prior study: hyper-parameter fit failed: " + fitted.message());
+  Result<Eigen::VectorXd> mean = PriorMeanOverGrid(x, y, multipliers, *fitted, rows_);
+  if (!mean.ok()) return mean.status();
+  sim_mean_ = std::move(mean).value();
+  prior_hyper_ = *fitted;
+  reward_mean_ = summary.reward_mean;
+  reward_sd_ = summary.reward_sd;
+  hyper_.length_scales = fitted->length_scales;
+  hyper_.signal_variance = Affine() ? kUclDiscrepancyVariance : fitted->signal_variance;
+  hyper_.noise_variance = kUclRobotNoiseVariance;  // the robot's own, never the simulation's
+  hyper_source_ = "prior";
+  prior_ = std::move(summary);
+  return Status::Ok();
+}
+
+bool UclOptimizer::Affine() const { return prior_hyper_.has_value() && config_.ucl.prior_model == "affine"; }
+
+Eigen::MatrixXd UclOptimizer::AffineBasis(const std::vector<int>& arms) const {
+  if (!Affine()) return Eigen::MatrixXd();
+  Eigen::MatrixXd basis(static_cast<Eigen::Index>(arms.size()), 2);
+  for (std::size_t i = 0; i < arms.size(); ++i)
+    basis.row(static_cast<Eigen::Index>(i)) << kUclRhoSd * sim_mean_(arms[i]), kUclOffsetSd;
+  return basis;
+}
+
+Status UclOptimizer::RebuildPosterior() {
+  std::vector<int> every_arm;
+  if (Affine()) {
+    every_arm.resize(static_cast<std::size_t>(grid_.arms()));
+    for (int arm = 0; arm < grid_.arms(); ++arm) every_arm[static_cast<std::size_t>(arm)] = arm;
+  }
+  Result<gp::GridPosterior> fresh = gp::GridPosterior::Create(rows_, hyper_, sim_mean_, AffineBasis(every_arm));
+  if (!fresh.ok()) return fresh.status();
+  fresh->Reserve(config_.budget + 8);
+  const std::vector<gp::Observation> batch = StandardisedObservations();
+  if (!batch.empty())
+    if (Status status = fresh->ObserveBatch(batch); !status.ok()) return status;
+  posterior_ = std::move(fresh).value();
+  return Status::Ok();
+}
+
+std::vector<gp::Observation> UclOptimizer::StandardisedObservations() const {
+  std::vector<gp::Observation> observations;
+  for (const auto& [arm, reward] : rewards_) observations.push_back({arm, (reward - reward_mean_) / reward_sd_, 1.0});
+  return observations;
+}
+
 Eigen::VectorXd UclOptimizer::StddevGivenPending() const {
-  if (pending_.empty()) return posterior_.stddev();
-  Result<Eigen::VectorXd> variance = posterior_.VarianceGivenPending(pending_);
+  if (pending_.empty()) return posterior_->stddev();
+  Result<Eigen::VectorXd> variance = posterior_->VarianceGivenPending(pending_);
   // A pivot that is not positive (an arm pending many times under a tiny noise) leaves the pending
   // arms out rather than stopping the study.
-  if (!variance.ok()) return posterior_.stddev();
+  if (!variance.ok()) return posterior_->stddev();
   return variance->cwiseMax(0.0).cwiseSqrt();
 }
 
 Eigen::VectorXd UclOptimizer::Index(int t) const {
-  return posterior_.mean() + UclQuantile(t) * StddevGivenPending();
+  return posterior_->mean() + UclQuantile(t) * StddevGivenPending();
 }
 
-std::optional<Point> UclOptimizer::Ask() {
-  const Eigen::VectorXd q = Index(ask_count_ + 1);
-  ++ask_count_;
+std::optional<int> UclOptimizer::NextDesignArm() const {
+  if (static_cast<std::size_t>(ask_count_) > design_.size()) return std::nullopt;
+  for (int arm : design_) {
+    const auto same = [arm](const auto& entry) { return entry.first == arm; };
+    if (std::find(pending_.begin(), pending_.end(), arm) == pending_.end() &&
+        std::none_of(rewards_.begin(), rewards_.end(), same))
+      return arm;
+  }
+  return std::nullopt;
+}
+
+int UclOptimizer::ChooseByIndex() {
+  const Eigen::VectorXd q = Index(ask_count_);
   // Pending arms are out of the running while any arm is not pending (see the header).
   std::vector<bool> eligible(static_cast<std::size_t>(grid_.arms()), true);
   for (int arm : pending_) eligible[static_cast<std::size_t>(arm)] = false;
   if (std::find(eligible.begin(), eligible.end(), true) == eligible.end()) eligible.assign(eligible.size(), true);
-  int chosen = -1;
+  const int best = ChooseLargest(q, eligible, &rng_);
+  if (config_.ucl.policy != "softmax") return best;
+  Eigen::VectorXd weights = ((q.array() - q(best)) / config_.ucl.temperature).exp().matrix();
   for (int arm = 0; arm < grid_.arms(); ++arm)
-    if (eligible[static_cast<std::size_t>(arm)] && (chosen < 0 || q(arm) > q(chosen))) chosen = arm;
-  if (config_.ucl.policy == "softmax") {
-    Eigen::VectorXd weights = ((q.array() - q(chosen)) / config_.ucl.temperature).exp().matrix();
-    for (int arm = 0; arm < grid_.arms(); ++arm)
-      if (!eligible[static_cast<std::size_t>(arm)]) weights(arm) = 0.0;
-    const double draw = rng_.Uniform() * weights.sum();
-    double cumulative = 0.0;
-    for (int arm = 0; arm < grid_.arms(); ++arm) {
-      cumulative += weights(arm);
-      if (draw < cumulative) {
-        chosen = arm;
-        break;
-      }
-    }
+    if (!eligible[static_cast<std::size_t>(arm)]) weights(arm) = 0.0;
+  const double draw = rng_.Uniform() * weights.sum();
+  double cumulative = 0.0;
+  for (int arm = 0; arm < grid_.arms(); ++arm) {
+    cumulative += weights(arm);
+    if (draw < cumulative) return arm;
   }
+  return best;
+}
+
+std::optional<Point> UclOptimizer::Ask() {
+  ++ask_count_;
+  const std::optional<int> design_arm = NextDesignArm();
+  const int chosen = design_arm ? *design_arm : ChooseByIndex();
   pending_.push_back(chosen);
+  steps_.push_back({'a', chosen, ask_count_, 0.0});
   // Its covariance column is computed now, in the one pass over V this trial needs: the Tell that
   // observes it and every Ask until then read it from the cache instead.
-  (void)posterior_.CachePendingColumns(pending_);
+  (void)posterior_->CachePendingColumns(pending_);
   return grid_.PointOf(chosen);
+}
+
+void UclOptimizer::ReleasePending(int arm) {
+  auto pending = std::find(pending_.begin(), pending_.end(), arm);
+  if (pending != pending_.end()) pending_.erase(pending);
 }
 
 void UclOptimizer::Tell(const Point& point, double cost) {
   const std::optional<int> arm = grid_.NearestArm(point);
   if (!arm) return;
-  auto pending = std::find(pending_.begin(), pending_.end(), *arm);
-  if (pending != pending_.end()) pending_.erase(pending);
-  if (std::isfinite(cost)) Observe(*arm, -cost);
-  (void)posterior_.CachePendingColumns(pending_);  // drops the released arm's column
+  ReleasePending(*arm);
+  if (std::isfinite(cost)) {
+    Observe(*arm, -cost);
+    steps_.push_back({'t', *arm, static_cast<int>(rewards_.size()), -cost});
+  } else {
+    steps_.push_back({'f', *arm, 0, 0.0});
+  }
+  (void)posterior_->CachePendingColumns(pending_);  // drops the released arm's column
 }
 
 void UclOptimizer::TellFailed(const Point& point) {
   const std::optional<int> arm = grid_.NearestArm(point);
   if (!arm) return;
-  auto pending = std::find(pending_.begin(), pending_.end(), *arm);
-  if (pending != pending_.end()) pending_.erase(pending);
-  (void)posterior_.CachePendingColumns(pending_);
+  ReleasePending(*arm);
+  steps_.push_back({'f', *arm, 0, 0.0});
+  (void)posterior_->CachePendingColumns(pending_);
 }
 
 void UclOptimizer::Observe(int arm, double reward) {
   rewards_.emplace_back(arm, reward);
-  if (!prior_ && static_cast<int>(rewards_.size()) <= kStandardiseAfter) {
-    RestandardiseWithoutPrior();
-  } else if (!posterior_.Observe(arm, (reward - reward_mean_) / reward_sd_).ok()) {
-    // The posterior is unchanged (a repeated arm under a tiny noise); the reward stays in rewards_ for
-    // the snapshot's counts. Deterministic, so a replay drops the same observation.
-    return;
+  const int n = static_cast<int>(rewards_.size());
+  const bool restandardise = !prior_;
+  if (restandardise) Restandardise();
+  const int every = config_.ucl.refit_every;
+  if (every > 0 && n >= UclMinimumFitObservations(grid_.dims()) && n % every == 0) {
+    const gp::MaternHyper old = hyper_;
+    if (Refit() && RebuildPosterior().ok()) {
+      ++fits_;
+      hyper_source_ = "refit after " + std::to_string(n) + " observations";
+      return;
+    }
+    hyper_ = old;
   }
-  MaybeRefit();
+  // A posterior that cannot take the observation (a pivot that is not positive) stays as it was; the
+  // reward stays in rewards_. Deterministic, so a replay does the same.
+  if (restandardise) {
+    (void)RebuildPosterior();
+  } else {
+    (void)posterior_->Observe(arm, (reward - reward_mean_) / reward_sd_);
+  }
 }
 
-void UclOptimizer::RestandardiseWithoutPrior() {
+void UclOptimizer::Restandardise() {
   const auto n = static_cast<double>(rewards_.size());
   double sum = 0.0;
   for (const auto& [arm, reward] : rewards_) sum += reward;
@@ -287,70 +271,125 @@ void UclOptimizer::RestandardiseWithoutPrior() {
   for (const auto& [arm, reward] : rewards_) squares += (reward - reward_mean_) * (reward - reward_mean_);
   const double sd = rewards_.size() >= 2 ? std::sqrt(squares / (n - 1.0)) : 0.0;
   reward_sd_ = sd > 0.0 ? sd : 1.0;
-  std::vector<gp::Observation> batch;
-  for (const auto& [arm, reward] : rewards_) batch.push_back({arm, (reward - reward_mean_) / reward_sd_, 1.0});
-  Result<gp::GridPosterior> fresh = gp::GridPosterior::Create(posterior_.grid(), posterior_.hyper(),
-                                                              Eigen::VectorXd::Zero(grid_.arms()));
-  if (!fresh.ok() || !fresh->ObserveBatch(batch).ok()) return;
-  fresh->Reserve(config_.budget + 8);
-  posterior_ = std::move(fresh).value();
 }
 
-void UclOptimizer::MaybeRefit() {
-  const int n = posterior_.observation_count();
-  if (config_.ucl.refit_every <= 0 || n == 0 || n % config_.ucl.refit_every != 0) return;
-  Result<gp::MaternHyper> fitted =
-      gp::FitHyperparameters(posterior_.ObservedInputs(), posterior_.ObservedResiduals(),
-                             posterior_.ObservedNoiseMultipliers(), gp::HyperBounds{}, config_.ucl.fit_starts,
-                             config_.seed + static_cast<std::uint64_t>(n));
-  if (!fitted.ok() || !posterior_.Rebuild(*fitted).ok()) return;
-  hyper_source_ = "refit after " + std::to_string(n) + " observations";
+bool UclOptimizer::Refit() {
+  const std::vector<gp::Observation> observations = StandardisedObservations();
+  const auto n = static_cast<Eigen::Index>(observations.size());
+  Eigen::MatrixXd x(n, grid_.dims());
+  Eigen::VectorXd y(n);
+  std::vector<int> arms;
+  std::vector<std::pair<int, double>> values;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const gp::Observation& observation = observations[static_cast<std::size_t>(i)];
+    x.row(i) = rows_.row(observation.arm);
+    y(i) = observation.y - sim_mean_(observation.arm);
+    arms.push_back(observation.arm);
+    values.emplace_back(observation.arm, observation.y);
+  }
+  noise_floor_ = NoiseFloor(values, config_.noise_sd, reward_sd_);
+  gp::FitOptions options;
+  options.bounds = UclBounds(grid_, noise_floor_);
+  options.prior = prior_hyper_ ? gp::HyperPrior::CentredOn(prior_hyper_->length_scales)
+                               : gp::HyperPrior::Default(grid_.dims());
+  if (prior_hyper_)
+    options.prior->log_signal_variance_mean =
+        std::log(Affine() ? kUclDiscrepancyVariance : prior_hyper_->signal_variance);
+  options.basis = AffineBasis(arms);
+  options.starts_at = {hyper_, ModeOf(*options.prior)};
+  options.random_starts = config_.ucl.fit_starts - 1;
+  options.seed = config_.seed + static_cast<std::uint64_t>(n);
+  Result<gp::MaternHyper> fitted = gp::FitHyperparameters(x, y, Eigen::VectorXd::Ones(n), options);
+  if (!fitted.ok()) return false;
+  hyper_ = *fitted;
+  return true;
+}
+
+std::optional<UclOptimizer::AffineMap> UclOptimizer::Map() const {
+  if (!Affine()) return std::nullopt;
+  const gp::GridPosterior::Coefficients coefficients = posterior_->BasisPosterior();
+  AffineMap map;
+  map.rho = 1.0 + kUclRhoSd * coefficients.mean(0);
+  map.b = kUclOffsetSd * coefficients.mean(1);
+  const Eigen::Matrix2d scale = Eigen::Vector2d(kUclRhoSd, kUclOffsetSd).asDiagonal();
+  map.covariance = scale * coefficients.covariance * scale;
+  return map;
 }
 
 std::string UclOptimizer::SnapshotJson() const {
-  const Eigen::VectorXd sd = posterior_.stddev();
+  const Eigen::VectorXd sd = posterior_->stddev();
   const Eigen::VectorXd q = Index(ask_count_ + 1);
-  json mean_reward = json::array(), sd_reward = json::array(), ucl_reward = json::array();
+  json mean_reward = json::array(), sd_reward = json::array(), ucl_reward = json::array(),
+       prior_mean_reward = json::array();
   for (int arm = 0; arm < grid_.arms(); ++arm) {
-    mean_reward.push_back(reward_mean_ + reward_sd_ * posterior_.mean()(arm));
+    mean_reward.push_back(reward_mean_ + reward_sd_ * posterior_->mean()(arm));
     sd_reward.push_back(reward_sd_ * sd(arm));
     ucl_reward.push_back(reward_mean_ + reward_sd_ * q(arm));
+    prior_mean_reward.push_back(reward_mean_ + reward_sd_ * sim_mean_(arm));
   }
   std::map<int, int> counts;
-  for (const gp::Observation& observation : posterior_.observations()) ++counts[observation.arm];
+  for (const gp::Observation& observation : posterior_->observations()) ++counts[observation.arm];
   json observations = json::array();
   for (const auto& [arm, count] : counts) observations.push_back({arm, count});
-  return json{{"format", 1},
+  json steps = json::array();
+  for (const Step& step : steps_) {
+    if (step.kind == 'a') steps.push_back({{"ask", step.t}, {"arm", step.arm}});
+    if (step.kind == 't') steps.push_back({{"tell", step.t}, {"arm", step.arm}, {"reward", step.reward}});
+    if (step.kind == 'f') steps.push_back({{"failed", true}, {"arm", step.arm}});
+  }
+  return json{{"format", 2},
               {"arms", grid_.arms()},
-              {"observations_total", posterior_.observation_count()},
+              {"observations_total", posterior_->observation_count()},
               {"next_t", ask_count_ + 1},
               {"quantile", UclQuantile(ask_count_ + 1)},
               {"pending", pending_},
               {"observations", observations},
               {"mean_reward", mean_reward},
               {"sd_reward", sd_reward},
-              {"ucl_reward", ucl_reward}}
+              {"ucl_reward", ucl_reward},
+              {"prior_mean_reward", prior_mean_reward},
+              {"steps", steps}}
       .dump();
 }
 
-std::string UclOptimizer::HyperparametersJson() const {
-  const gp::MaternHyper& hyper = posterior_.hyper();
+json UclOptimizer::KernelJson(const gp::MaternHyper& hyper) const {
   json length_scales = json::object();
   for (int d = 0; d < grid_.dims(); ++d) length_scales[config_.space[d].name] = hyper.length_scales(d);
+  return {{"length_scales", length_scales},
+          {"signal_variance", hyper.signal_variance},
+          {"noise_variance", hyper.noise_variance}};
+}
+
+std::string UclOptimizer::HyperparametersJson() const {
+  json document = KernelJson(hyper_);
   json prior = nullptr;
-  if (prior_)
-    prior = {{"arms", prior_->arms.size()},
-             {"trials_used", prior_->trials_used},
-             {"trials_ignored", prior_->trials_ignored},
-             {"fit_arms", prior_->fit_arms}};
-  return json{{"length_scales", length_scales},
-              {"signal_variance", hyper.signal_variance},
-              {"noise_variance", hyper.noise_variance},
-              {"source", hyper_source_},
-              {"reward_mean", reward_mean_},
-              {"reward_sd", reward_sd_},
-              {"prior", prior}}
-      .dump();
+  if (prior_) {
+    prior = KernelJson(*prior_hyper_);
+    prior.update({{"arms", prior_->arms.size()},
+                  {"trials_used", prior_->trials_used},
+                  {"trials_ignored", prior_->trials_ignored},
+                  {"fit_arms", prior_->fit_arms}});
+  }
+  json map = nullptr;
+  if (const std::optional<AffineMap> affine = Map()) {
+    // In reward units: R_robot = a R_sim + b, from y = rho m + b_std with R = mean + sd y for both.
+    map = {{"rho", affine->rho},
+           {"b", affine->b},
+           {"covariance", {{affine->covariance(0, 0), affine->covariance(0, 1)},
+                           {affine->covariance(1, 0), affine->covariance(1, 1)}}},
+           {"prior_sd", {kUclRhoSd, kUclOffsetSd}},
+           {"reward_units", {{"a", affine->rho}, {"b", reward_mean_ * (1.0 - affine->rho) + reward_sd_ * affine->b}}}};
+  }
+  document.update({{"model", !prior_ ? "none" : Affine() ? "affine" : "plain"},
+                   {"source", hyper_source_},
+                   {"fits", fits_},
+                   {"noise_floor", noise_floor_},
+                   {"minimum_fit_observations", UclMinimumFitObservations(grid_.dims())},
+                   {"reward_mean", reward_mean_},
+                   {"reward_sd", reward_sd_},
+                   {"prior", prior},
+                   {"map", map}});
+  return document.dump();
 }
 
 Result<std::unique_ptr<Optimizer>> MakeUcl(const StudyConfig& config, const PriorData& prior) {

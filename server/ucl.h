@@ -1,40 +1,38 @@
-// The `ucl` optimiser (DESIGN §6, issue 4): the Upper Credible Limit bandit of Reverdy, Srivastava and
-// Leonard over the study's grid of arms, on a Gaussian-process posterior (server/gp) seeded by a prior
-// study, usually run in simulation.
-//
-// Arms. The grid of the study's ParameterRange resolutions, first parameter varying slowest (the grid
-// algorithm's order); arm a's point is space[d].GridValue(index_d). GP inputs are the grid indices scaled
-// to [0, 1] per parameter: index_d / (steps_d - 1).
+// The `ucl` optimiser (DESIGN §6): the Upper Credible Limit bandit of Reverdy, Srivastava and Leonard over
+// the study's grid of arms (ucl_model.h), on a Gaussian-process posterior (server/gp), optionally seeded by
+// a prior study, usually run in simulation.
 //
 // Reward. r = -C (the cost of eqs. 2-4), standardised as y = (r - reward_mean) / reward_sd.
 //  - With a prior study: reward_mean and reward_sd are the mean and (population) standard deviation of
-//    the prior's completed trials' rewards (sd 1 when they are all equal). Each prior trial inside the box
-//    is snapped to its nearest arm (trials outside the box are ignored) and the trials of an arm are
-//    summarised by their mean standardised reward with noise multiplier 1/k for k runs. A zero-mean GP is
-//    fitted to those summaries (FitHyperparameters, algorithm.fit_starts >= 5 starts seeded with the
-//    study's seed; on at most kUclPriorFitArms of them, a seeded subset when the prior has more, since
-//    each likelihood evaluation is O(n^3)); the posterior mean over the grid of the GP conditioned on
-//    every summarised arm is the study GP's prior mean, and the fitted hyper-parameters are the study GP's.
-//  - Without a prior: a constant prior mean of 0 in standardised units (the mean of the first rewards)
-//    and the default hyper-parameters below. Standardisation follows the first kStandardiseAfter rewards
-//    (their mean, and their sample sd, or 1 cost unit while fewer than two differ), the posterior being
-//    rebuilt from those few observations at each of them, and is fixed from then on.
+//    the prior's completed trials' rewards. The prior is summarised per arm (SummarisePrior) and a GP is
+//    fitted to the summaries by MAP (PriorFitSubset's deterministic subset of at most kUclPriorFitArms);
+//    its posterior mean over the grid, conditioned on every summarised arm, is m_sim.
+//    - prior_model "affine" (the default): the robot is rho * m_sim + b + delta + noise (Kennedy and
+//      O'Hagan's autoregressive prior), (rho, b) ~ N((1, 0), diag(kUclRhoSd^2, kUclOffsetSd^2)) integrated
+//      out exactly (GridPosterior's basis), delta a Matern GP whose length-scale prior is centred on the
+//      prior fit's; a faithful simulator then guides the search from trial 1 and a shifted, scaled or
+//      partly wrong one is overruled by the robot's data.
+//    - prior_model "plain" (the paper's): prior mean m_sim, the prior fit's kernel, the robot's own noise.
+//  - Without a prior: zero prior mean; reward_mean and reward_sd are the mean and sample sd of the
+//    rewards so far (1 while fewer than two differ), and the posterior is rebuilt as they change. The first
+//    initial_design asks are SpaceFillingArms (seeded).
+//  Never inherited: the robot's noise. It starts at kUclRobotNoiseVariance and is fitted with the rest.
+//
+// Fits. After every refit_every-th observation, from UclMinimumFitObservations(d) on, the kernel's
+// hyper-parameters are refitted by MAP (ucl_model.h: priors, bounds, NoiseFloor from the study's
+// cost.noise_sd and the scatter of repeated arms) from the current values and fit_starts - 1 seeded draws
+// (seed + n), and the posterior is rebuilt. A fit that fails keeps the old values.
 //
 // Proposals. At the t-th Ask (t = 1, 2, ...), Q_a = mu_a + sigma_a * PhiInverse(1 - 1/(K t)), K =
 // sqrt(2 pi e) (UclQuantile), with mu and sigma the posterior of the standardised reward; sigma is
 // conditioned on the pending arms (asked, not yet told or failed) as if observed at the current mean
-// (GridPosterior::VarianceGivenPending), which steers later asks away from the arms and their
-// neighbours. Variance alone does not guarantee a different arm (a long length scale can shrink every
-// sigma until the pending arm's mean wins again), so a pending arm is also not proposed again while any
-// arm is not pending: N agents asking at once get N different arms. Policy "argmax"
-// takes the largest Q (ties: lowest arm index); "softmax" draws arm a with probability proportional to
-// exp((Q_a - max Q) / temperature) using the study's seed. Ask never runs out; the budget ends the study.
+// (GridPosterior::VarianceGivenPending). A pending arm is also not proposed again while any arm is not
+// pending: N agents asking at once get N different arms. Policy "argmax" takes the largest Q, ties drawn
+// from the study's seed (ChooseLargest); "softmax" draws arm a with probability proportional to
+// exp((Q_a - max Q) / temperature). Ask never runs out; the budget ends the study.
 //
-// Tell standardises the reward and conditions the posterior in O(n·M); it releases one pending instance
-// of the arm. TellFailed only releases the pending arm: a failed trial says nothing about the gait's
-// reward, so its arm may be proposed again. A cost that is not finite is treated as a failure. With
-// algorithm.refit_every = k > 0 the hyper-parameters are refitted (same bounds and starts, seed + n)
-// after every k-th observation and the posterior rebuilt; a refit that fails keeps the old ones.
+// Tell standardises the reward and conditions the posterior; it releases one pending instance of the arm.
+// TellFailed only releases the pending arm. A cost that is not finite is treated as a failure.
 //
 // The state is a pure function of the config, the prior data and the Ask/Tell sequence (the scheduler
 // replays it after a restart). Not thread-safe.
@@ -47,57 +45,16 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 #include "gait/status.h"
 #include "server/gp/gp_regression.h"
 #include "server/gp/grid_posterior.h"
 #include "server/optimizer.h"
 #include "server/study.h"
+#include "server/ucl_model.h"
 
 namespace gaitopt::server {
-
-// Defaults of a study without a prior (standardised units; length scales in scaled input units).
-inline constexpr double kUclDefaultLengthScale = 0.3;
-inline constexpr double kUclDefaultSignalVariance = 1.0;
-inline constexpr double kUclDefaultNoiseVariance = 0.1;
-// Prior arms the hyper-parameter fit uses at most (a seeded subset of a larger prior): 256 keeps the fit
-// of a 5-start prior to a few seconds; the prior mean still conditions on every arm.
-inline constexpr Eigen::Index kUclPriorFitArms = 256;
-inline constexpr int kStandardiseAfter = 3;
-
-// The arms of a study's grid.
-class ArmGrid {
- public:
-  explicit ArmGrid(std::vector<ParameterRange> space);
-  int arms() const { return arms_; }
-  int dims() const { return static_cast<int>(space_.size()); }
-  // The arm's point in natural units, space order.
-  Point PointOf(int arm) const;
-  // The arm's grid indices, space order.
-  std::vector<int> IndicesOf(int arm) const;
-  // M x d, every row the arm's indices scaled to [0, 1].
-  Eigen::MatrixXd ScaledRows() const;
-  // The arm nearest to `point` per parameter, or nullopt when the point lies outside the box (by more
-  // than 1e-9 of a range) or has the wrong size.
-  std::optional<int> NearestArm(const Point& point) const;
-
- private:
-  std::vector<ParameterRange> space_;
-  int arms_ = 1;
-};
-
-// A prior study summarised per arm.
-struct PriorSummary {
-  double reward_mean = 0.0;  // of every prior trial used, cost units (reward = -cost)
-  double reward_sd = 1.0;
-  int trials_used = 0;       // prior trials inside the box
-  int trials_ignored = 0;    // outside the box, or with a cost that is not finite
-  std::vector<gp::Observation> arms;  // one per arm with runs: mean standardised reward, multiplier 1/k
-  std::vector<int> runs;              // k of each entry of `arms`
-  int fit_arms = 0;                   // how many of `arms` the hyper-parameters were fitted on
-};
-// Fails when fewer than two arms of the grid have prior trials.
-Result<PriorSummary> SummarisePrior(const PriorData& prior, const ArmGrid& grid);
 
 class UclOptimizer : public Optimizer {
  public:
@@ -114,7 +71,7 @@ class UclOptimizer : public Optimizer {
   Eigen::VectorXd StddevGivenPending() const;
   Eigen::VectorXd Index(int t) const;
 
-  const gp::GridPosterior& posterior() const { return posterior_; }
+  const gp::GridPosterior& posterior() const { return *posterior_; }
   const ArmGrid& grid() const { return grid_; }
   const std::vector<int>& pending() const { return pending_; }
   int ask_count() const { return ask_count_; }
@@ -125,27 +82,70 @@ class UclOptimizer : public Optimizer {
   // mean_reward, sd_reward (without pending) and ucl_reward (the index the next Ask ranks by, given the
   // pending arms), plus the pending arms and the observation counts. JSON text.
   std::string SnapshotJson() const;
-  // {"length_scales": {name: l}, "signal_variance", "noise_variance", "source", "reward_mean",
-  // "reward_sd", "prior": null | {"arms", "trials_used", "trials_ignored"}}: standardised units.
+  // The model (README "gaitopt posterior"): {"model": "none" | "plain" | "affine", "length_scales": {name:
+  // l}, "signal_variance", "noise_variance" (the current kernel: delta's for affine), "source", "fits",
+  // "noise_floor", "minimum_fit_observations", "reward_mean", "reward_sd", "prior": null | {"arms",
+  // "trials_used", "trials_ignored", "fit_arms", "length_scales", "signal_variance", "noise_variance"},
+  // "map": null | {"rho", "b", "covariance", "prior_sd", "reward_units": {"a", "b"}}}.
   std::string HyperparametersJson() const;
 
+  // The prior mean of the standardised reward at every arm (m_sim, or 0 without a prior).
+  const Eigen::VectorXd& prior_mean() const { return sim_mean_; }
+  // The posterior mean of (rho, b) of the affine prior and its covariance (standardised units); nullopt
+  // for the other models.
+  struct AffineMap {
+    double rho = 1.0, b = 0.0;
+    Eigen::Matrix2d covariance;
+  };
+  std::optional<AffineMap> Map() const;
+  const gp::MaternHyper& hyper() const { return hyper_; }
+  // The prior fit's kernel (nullopt without a prior).
+  const std::optional<gp::MaternHyper>& prior_hyper() const { return prior_hyper_; }
+  int fits() const { return fits_; }
+
  private:
-  UclOptimizer(const StudyConfig& config, ArmGrid grid, gp::GridPosterior posterior);
+  // One Ask, Tell or failure, for the exported step log.
+  struct Step {
+    char kind;     // 'a' ask, 't' tell, 'f' failure
+    int arm;
+    int t;         // the ask's t, or the observation count after a tell
+    double reward; // tells only
+  };
+
+  UclOptimizer(const StudyConfig& config, ArmGrid grid);
+  Status BuildPrior(const PriorData& prior);
+  Status RebuildPosterior();
   void Observe(int arm, double reward);
-  void MaybeRefit();
-  void RestandardiseWithoutPrior();
+  bool Refit();
+  void Restandardise();
+  std::optional<int> NextDesignArm() const;
+  int ChooseByIndex();
+  nlohmann::json KernelJson(const gp::MaternHyper& hyper) const;
+  bool Affine() const;
+  // The affine prior's basis rows [kUclRhoSd m_sim(arm), kUclOffsetSd] of `arms`; empty unless Affine().
+  Eigen::MatrixXd AffineBasis(const std::vector<int>& arms) const;
+  std::vector<gp::Observation> StandardisedObservations() const;
+  void ReleasePending(int arm);
 
   StudyConfig config_;
   ArmGrid grid_;
-  gp::GridPosterior posterior_;
+  Eigen::MatrixXd rows_;                 // M x d scaled grid
+  std::optional<gp::GridPosterior> posterior_;  // always set once Create returns
   std::optional<PriorSummary> prior_;
+  std::optional<gp::MaternHyper> prior_hyper_;  // the prior fit's kernel
+  Eigen::VectorXd sim_mean_;             // m_sim over the grid (zeros without a prior)
+  gp::MaternHyper hyper_;                // the study GP's kernel (delta's for affine)
+  std::string hyper_source_;
+  int fits_ = 0;
+  double noise_floor_ = kUclNoiseFloor;
   double reward_mean_ = 0.0;
   double reward_sd_ = 1.0;
   std::vector<std::pair<int, double>> rewards_;  // every observation, raw reward, in Tell order
   std::vector<int> pending_;                     // asked and not yet told, in ask order (repeats allowed)
+  std::vector<int> design_;                      // the space-filling start (no prior)
+  std::vector<Step> steps_;
   int ask_count_ = 0;
   SplitMix64 rng_;
-  std::string hyper_source_;
 };
 
 Result<std::unique_ptr<Optimizer>> MakeUcl(const StudyConfig& config, const PriorData& prior);

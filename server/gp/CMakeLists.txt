@@ -2,6 +2,7 @@
 # hyper-parameter fitting (LBFGSpp, header-only, found in the system include path), grid posterior.
 add_library(gaitopt_gp
   gp_regression.cc
+  hyper_prior.cc
   grid_posterior.cc
   grid_posterior_snapshot.cc
   matern.cc

@@ -48,7 +48,7 @@ struct Factored {
 };
 
 Result<Factored> Factor(const Eigen::MatrixXd& x, const Eigen::VectorXd& noise_multiplier,
-                        const MaternHyper& hyper) {
+                        const MaternHyper& hyper, const Eigen::MatrixXd* basis = nullptr) {
   Factored f;
   const Eigen::Index n = x.rows();
   f.scaled_x = ScalePoints(x, hyper.length_scales);
@@ -61,6 +61,7 @@ Result<Factored> Factor(const Eigen::MatrixXd& x, const Eigen::VectorXd& noise_m
     }
   }
   Eigen::MatrixXd covariance = f.signal;
+  if (basis != nullptr && basis->cols() > 0) covariance.noalias() += *basis * basis->transpose();
   covariance.diagonal() += hyper.noise_variance * noise_multiplier;
   f.llt.compute(covariance);
   const auto diagonal = f.llt.matrixLLT().diagonal();
@@ -94,26 +95,31 @@ constexpr double kDefaultLengthScale = 0.5;   // scaled units: half the unit box
 constexpr double kDefaultNoiseFraction = 0.1;  // sigma_n^2 = sf2 / 10 at the default start
 constexpr int kMaxIterations = 200;
 
-// -log p(y | theta) and its gradient for LBFGSpp, remembering the best point any call has evaluated.
-// A point where the likelihood cannot be computed gets +infinity and a zero gradient; the line search
-// then either backs off or throws, and either way the best point so far survives.
-class NegativeLogLikelihood {
+// -(log p(y | theta) [+ log p(theta)]) and its gradient for LBFGSpp, remembering the best point any call
+// has evaluated. A point where the likelihood cannot be computed gets +infinity and a zero gradient; the
+// line search then either backs off or throws, and either way the best point so far survives.
+class NegativeObjective {
  public:
-  NegativeLogLikelihood(const Eigen::MatrixXd& x, const Eigen::VectorXd& y, const Eigen::VectorXd& multiplier)
-      : x_(x), y_(y), multiplier_(multiplier) {}
+  NegativeObjective(const Eigen::MatrixXd& x, const Eigen::VectorXd& y, const Eigen::VectorXd& multiplier,
+                    const FitOptions& options)
+      : x_(x), y_(y), multiplier_(multiplier), options_(options) {}
 
   double operator()(const Eigen::VectorXd& theta, Eigen::VectorXd& gradient) {
-    const Result<LogLikelihood> lml = LogMarginalLikelihood(x_, y_, multiplier_, FromLogParams(theta));
-    if (!lml.ok() || !lml->gradient.allFinite()) {
+    const Eigen::MatrixXd* basis = options_.basis.cols() > 0 ? &options_.basis : nullptr;
+    const MaternHyper hyper = FromLogParams(theta);
+    const Result<LogLikelihood> objective =
+        options_.prior ? LogMarginalPosterior(x_, y_, multiplier_, hyper, *options_.prior, basis)
+                       : LogMarginalLikelihood(x_, y_, multiplier_, hyper, true, basis);
+    if (!objective.ok() || !objective->gradient.allFinite()) {
       gradient.setZero(theta.size());
       return std::numeric_limits<double>::infinity();
     }
-    gradient = -lml->gradient;
-    if (lml->value > best_value_) {
-      best_value_ = lml->value;
+    gradient = -objective->gradient;
+    if (objective->value > best_value_) {
+      best_value_ = objective->value;
       best_theta_ = theta;
     }
-    return -lml->value;
+    return -objective->value;
   }
 
   bool found() const { return std::isfinite(best_value_); }
@@ -123,6 +129,7 @@ class NegativeLogLikelihood {
   const Eigen::MatrixXd& x_;
   const Eigen::VectorXd& y_;
   const Eigen::VectorXd& multiplier_;
+  const FitOptions& options_;
   double best_value_ = -std::numeric_limits<double>::infinity();
   Eigen::VectorXd best_theta_;
 };
@@ -130,6 +137,34 @@ class NegativeLogLikelihood {
 // Uniform in [0, 1) from 53 bits of a std::mt19937_64, whose output the standard fixes (unlike the
 // standard distributions), so a seed means the same starts with every library.
 double Uniform01(std::mt19937_64& generator) { return static_cast<double>(generator() >> 11) * 0x1.0p-53; }
+
+// A standard normal draw by Box-Muller from two Uniform01 draws (the first kept off 0).
+double StandardNormal(std::mt19937_64& generator) {
+  const double u = 1.0 - Uniform01(generator);
+  const double v = Uniform01(generator);
+  return std::sqrt(-2.0 * std::log(u)) * std::cos(2.0 * std::numbers::pi * v);
+}
+
+// A random start: a draw from the prior (MAP) or uniform in the log box (ML-II), inside [lower, upper].
+Eigen::VectorXd RandomStart(const std::optional<HyperPrior>& prior, const Eigen::VectorXd& lower,
+                            const Eigen::VectorXd& upper, std::mt19937_64& generator) {
+  Eigen::VectorXd theta(lower.size());
+  const Eigen::Index dims = lower.size() - 2;
+  for (Eigen::Index i = 0; i < theta.size(); ++i) {
+    if (!prior) {
+      theta(i) = lower(i) + Uniform01(generator) * (upper(i) - lower(i));
+      continue;
+    }
+    const double mean = i < dims ? prior->log_length_scale_mean(i)
+                        : i == dims ? prior->log_signal_variance_mean
+                                    : prior->log_noise_variance_mean;
+    const double sd = i < dims ? prior->log_length_scale_sd
+                      : i == dims ? prior->log_signal_variance_sd
+                                  : prior->log_noise_variance_sd;
+    theta(i) = std::clamp(mean + sd * StandardNormal(generator), lower(i), upper(i));
+  }
+  return theta;
+}
 
 Eigen::VectorXd DefaultStart(const Eigen::VectorXd& y, int dims, const Eigen::VectorXd& lower,
                              const Eigen::VectorXd& upper) {
@@ -166,9 +201,12 @@ bool HyperBounds::Valid(std::string* why) const {
 
 Result<LogLikelihood> LogMarginalLikelihood(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
                                             const Eigen::VectorXd& noise_multiplier, const MaternHyper& hyper,
-                                            bool with_gradient) {
+                                            bool with_gradient, const Eigen::MatrixXd* basis) {
   if (Status status = ValidateData(x, y, noise_multiplier, hyper); !status.ok()) return status;
-  Result<Factored> factored = Factor(x, noise_multiplier, hyper);
+  if (basis != nullptr && (basis->rows() != x.rows() || !basis->allFinite()))
+    return Status::Error("basis must have one finite row per observation (" + std::to_string(x.rows()) + "), got " +
+                         std::to_string(basis->rows()));
+  Result<Factored> factored = Factor(x, noise_multiplier, hyper, basis);
   if (!factored.ok()) return factored.status();
   const Factored& f = *factored;
   const Eigen::Index n = x.rows();
@@ -188,6 +226,17 @@ Result<LogLikelihood> LogMarginalLikelihood(const Eigen::MatrixXd& x, const Eige
   LengthScaleGradient(f, w, hyper.signal_variance, result.gradient.head(dims));
   result.gradient(dims) = 0.5 * w.cwiseProduct(f.signal).sum();  // dK/dlog sf2 = K
   result.gradient(dims + 1) = 0.5 * hyper.noise_variance * w.diagonal().dot(noise_multiplier);
+  return result;
+}
+
+Result<LogLikelihood> LogMarginalPosterior(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
+                                           const Eigen::VectorXd& noise_multiplier, const MaternHyper& hyper,
+                                           const HyperPrior& prior, const Eigen::MatrixXd* basis) {
+  std::string why;
+  if (!prior.Valid(static_cast<int>(x.cols()), &why)) return Status::Error("hyper-parameter prior: " + why);
+  Result<LogLikelihood> result = LogMarginalLikelihood(x, y, noise_multiplier, hyper, true, basis);
+  if (!result.ok()) return result;
+  result->value += prior.LogDensity(ToLogParams(hyper), &result->gradient);
   return result;
 }
 
@@ -216,11 +265,26 @@ Result<Prediction> Predict(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
 Result<MaternHyper> FitHyperparameters(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
                                        const Eigen::VectorXd& noise_multiplier, const HyperBounds& bounds,
                                        int starts, std::uint64_t seed) {
+  if (starts < 1) return Status::Error("starts must be at least 1 (got " + std::to_string(starts) + ")");
+  FitOptions options;
+  options.bounds = bounds;
+  options.random_starts = starts - 1;
+  options.seed = seed;
+  return FitHyperparameters(x, y, noise_multiplier, options);
+}
+
+Result<MaternHyper> FitHyperparameters(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
+                                       const Eigen::VectorXd& noise_multiplier, const FitOptions& options) {
+  const HyperBounds& bounds = options.bounds;
   std::string why;
   if (!bounds.Valid(&why)) return Status::Error("hyper-parameter bounds: " + why);
-  if (starts < 1) return Status::Error("starts must be at least 1 (got " + std::to_string(starts) + ")");
+  if (options.random_starts < 0) return Status::Error("random_starts must not be negative");
   if (Status status = ValidateObservations(x, y, noise_multiplier); !status.ok()) return status;
   const int dims = static_cast<int>(x.cols());
+  if (options.prior && !options.prior->Valid(dims, &why)) return Status::Error("hyper-parameter prior: " + why);
+  if (options.basis.cols() > 0 && options.basis.rows() != x.rows())
+    return Status::Error("basis has " + std::to_string(options.basis.rows()) + " rows; x has " +
+                         std::to_string(x.rows()));
 
   Eigen::VectorXd lower(dims + 2), upper(dims + 2);
   lower.head(dims).setConstant(std::log(bounds.length_scale_min));
@@ -230,22 +294,24 @@ Result<MaternHyper> FitHyperparameters(const Eigen::MatrixXd& x, const Eigen::Ve
   lower(dims + 1) = std::log(bounds.noise_variance_min);
   upper(dims + 1) = std::log(bounds.noise_variance_max);
 
+  std::vector<Eigen::VectorXd> starts;
+  for (const MaternHyper& start : options.starts_at) {
+    if (!start.Valid(dims, &why)) return Status::Error("fit start: " + why);
+    starts.push_back(ToLogParams(start).cwiseMax(lower).cwiseMin(upper));
+  }
+  if (starts.empty()) starts.push_back(DefaultStart(y, dims, lower, upper));
+  std::mt19937_64 generator(options.seed);
+  for (int start = 0; start < options.random_starts; ++start)
+    starts.push_back(RandomStart(options.prior, lower, upper, generator));
+
   LBFGSpp::LBFGSBParam<double> param;
   param.max_iterations = kMaxIterations;
   param.epsilon = 1e-6;
   param.epsilon_rel = 1e-8;
   param.max_linesearch = 40;
   LBFGSpp::LBFGSBSolver<double> solver(param);
-
-  NegativeLogLikelihood objective(x, y, noise_multiplier);
-  std::mt19937_64 generator(seed);
-  for (int start = 0; start < starts; ++start) {
-    Eigen::VectorXd theta = DefaultStart(y, dims, lower, upper);
-    if (start > 0) {
-      for (Eigen::Index i = 0; i < theta.size(); ++i) {
-        theta(i) = lower(i) + Uniform01(generator) * (upper(i) - lower(i));
-      }
-    }
+  NegativeObjective objective(x, y, noise_multiplier, options);
+  for (Eigen::VectorXd& theta : starts) {
     double value = 0.0;
     try {
       solver.minimize(objective, theta, value, lower, upper);

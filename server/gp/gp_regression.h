@@ -1,8 +1,12 @@
 // Exact Gaussian-process regression with the Matern 5/2 kernel and per-point noise (DESIGN §6): the log
 // marginal likelihood and its analytic gradient in log hyper-parameters, dense prediction at query points,
-// and hyper-parameter fitting by bounded L-BFGS-B (LBFGSpp) from several seeded starts.
+// and hyper-parameter fitting by bounded L-BFGS-B (LBFGSpp) from several starts, by maximum likelihood or
+// maximum a posteriori under the priors of hyper_prior.h.
 //
 // The model: y = f(X) + e, f ~ GP(0, k), e_i ~ N(0, noise_variance * noise_multiplier_i) independent.
+// A fit may add a fixed low-rank covariance H H^T (H n x p, a "basis"): the covariance of the linear-mean
+// terms h(x)^T beta with beta ~ N(beta0, B) integrated out (Rasmussen and Williams, Gaussian Processes for
+// Machine Learning, §2.7), which is how a study's simulation prior enters as robot = rho * sim + b + delta.
 // The GP has zero mean here: a caller with a prior mean m passes y - m(X) and adds m back to predictions.
 // Inputs are in scaled units ([0, 1] per parameter), outputs standardised; X is n x d (rows are points).
 //
@@ -17,7 +21,11 @@
 
 #include <Eigen/Core>
 
+#include <optional>
+#include <vector>
+
 #include "gait/status.h"
+#include "server/gp/hyper_prior.h"
 #include "server/gp/matern.h"
 
 namespace gaitopt::gp {
@@ -31,10 +39,16 @@ struct LogLikelihood {
 // N = diag(noise_variance * noise_multiplier). The gradient (with_gradient) is with respect to
 // theta = (log l_1..d, log sf2, log sigma_n^2), sigma_n^2 being the base noise (every point's noise scales
 // with it). Fails when sizes disagree, n == 0, a value is not finite, a multiplier is not positive, the
-// hyper-parameters are not Valid, or K + N is not positive definite.
+// hyper-parameters are not Valid, or K + N is not positive definite. With a basis (n x p, not null) the
+// covariance is K + basis basis^T + N; the basis is fixed, so the gradient keeps its layout.
 Result<LogLikelihood> LogMarginalLikelihood(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
                                             const Eigen::VectorXd& noise_multiplier, const MaternHyper& hyper,
-                                            bool with_gradient = true);
+                                            bool with_gradient = true, const Eigen::MatrixXd* basis = nullptr);
+
+// log p(y | theta) + log p(theta): the objective of a MAP fit, with its gradient (same layout).
+Result<LogLikelihood> LogMarginalPosterior(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
+                                           const Eigen::VectorXd& noise_multiplier, const MaternHyper& hyper,
+                                           const HyperPrior& prior, const Eigen::MatrixXd* basis = nullptr);
 
 struct Prediction {
   Eigen::VectorXd mean;      // E[f(q)], one per query row
@@ -73,5 +87,27 @@ struct HyperBounds {
 Result<MaternHyper> FitHyperparameters(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
                                        const Eigen::VectorXd& noise_multiplier, const HyperBounds& bounds,
                                        int starts, std::uint64_t seed);
+
+// How FitHyperparameters(x, y, multiplier, FitOptions) searches.
+struct FitOptions {
+  HyperBounds bounds;
+  // MAP under this prior when set (its Valid(d) is checked); bare maximum likelihood when not.
+  std::optional<HyperPrior> prior;
+  // n x p, or empty: the fixed extra covariance basis basis^T of LogMarginalLikelihood.
+  Eigen::MatrixXd basis;
+  // Starts tried first, in order (clamped into the bounds): e.g. the current and the prior's values.
+  // Empty: the default start of the overload above.
+  std::vector<MaternHyper> starts_at;
+  // Further starts: drawn from the prior (MAP, clamped into the bounds) or uniform in the log box (ML-II),
+  // from a std::mt19937_64 seeded with `seed`.
+  int random_starts = 4;
+  std::uint64_t seed = 0;
+};
+
+// The maximiser of log p(y | theta) (+ log p(theta) with a prior) inside the bounds, best over every start
+// (as above: a failed line search keeps the points it reached). Fails on invalid input or options, or when
+// no start reached a finite objective.
+Result<MaternHyper> FitHyperparameters(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
+                                       const Eigen::VectorXd& noise_multiplier, const FitOptions& options);
 
 }  // namespace gaitopt::gp

@@ -81,7 +81,7 @@ void SubtractColumnsTimesTwo(const double* columns, Eigen::Index stride, Eigen::
 }  // namespace
 
 Result<GridPosterior> GridPosterior::Create(Eigen::MatrixXd grid, const MaternHyper& hyper,
-                                            Eigen::VectorXd prior_mean) {
+                                            Eigen::VectorXd prior_mean, Eigen::MatrixXd basis) {
   if (grid.rows() < 1 || grid.cols() < 1) return Status::Error("grid must have at least one arm and one column");
   if (!grid.allFinite()) return Status::Error("grid has a value that is not finite");
   if (prior_mean.size() != grid.rows()) {
@@ -91,14 +91,20 @@ Result<GridPosterior> GridPosterior::Create(Eigen::MatrixXd grid, const MaternHy
   if (!prior_mean.allFinite()) return Status::Error("prior_mean has a value that is not finite");
   std::string why;
   if (!hyper.Valid(static_cast<int>(grid.cols()), &why)) return Status::Error("hyper-parameters: " + why);
+  if (basis.cols() > 0 && (basis.rows() != grid.rows() || !basis.allFinite()))
+    return Status::Error("basis must have one finite row per arm (" + std::to_string(grid.rows()) + "), got " +
+                         std::to_string(basis.rows()));
+  if (basis.cols() == 0) basis.resize(grid.rows(), 0);
 
   GridPosterior posterior;
   posterior.grid_ = std::move(grid);
   posterior.prior_mean_ = std::move(prior_mean);
+  posterior.basis_ = std::move(basis);
   posterior.SetHyper(hyper);
   posterior.cross_.resize(posterior.grid_.rows(), 0);
   posterior.mean_ = posterior.prior_mean_;
-  posterior.variance_ = Eigen::VectorXd::Constant(posterior.grid_.rows(), hyper.signal_variance);
+  posterior.variance_ =
+      (hyper.signal_variance + posterior.basis_.rowwise().squaredNorm().array()).matrix();
   return posterior;
 }
 
@@ -143,8 +149,9 @@ Status GridPosterior::Observe(int arm, double y, double noise_multiplier) {
   const Eigen::VectorXd* cached = CachedColumn(arm);
   // sf2 + noise - |l|^2 in this order (a cached column gives |l|^2 as sf2 - Cov(arm, arm)), so that a noise
   // below sf2's rounding is lost the same way on both paths and a repeat it cannot carry fails.
-  const double explained = cached ? hyper_.signal_variance - (*cached)(arm) : border.squaredNorm();
-  const double pivot_squared = hyper_.signal_variance + hyper_.noise_variance * noise_multiplier - explained;
+  const double prior_variance = PriorVariance(arm);
+  const double explained = cached ? prior_variance - (*cached)(arm) : border.squaredNorm();
+  const double pivot_squared = prior_variance + hyper_.noise_variance * noise_multiplier - explained;
   if (!PositiveFinite(pivot_squared)) return PivotError(arm, pivot_squared);
   const double pivot = std::sqrt(pivot_squared);
 
@@ -153,7 +160,6 @@ Status GridPosterior::Observe(int arm, double y, double noise_multiplier) {
   const double whitened = (y - prior_mean_(arm) - border.dot(whitened_.head(n))) / pivot;
   // The new row of V, (k(x_arm, grid) - l^T V) / pivot, written as column n of V^T, and the updates of
   // mean and variance by that row alone, in one streaming pass over V block by block of arms.
-  const Eigen::VectorXd x_scaled = scaled_grid_.row(arm).transpose();
   auto row = cross_.col(n);
   const Eigen::Index block = StreamBlockRows(n);
   for (Eigen::Index begin = 0; begin < grid_.rows(); begin += block) {
@@ -162,7 +168,7 @@ Status GridPosterior::Observe(int arm, double y, double noise_multiplier) {
     if (cached) {
       segment = cached->segment(begin, count);
     } else {
-      MaternRowScaledRange(scaled_grid_, begin, x_scaled, hyper_.signal_variance, segment);
+      KernelRowRange(begin, arm, segment);
       SubtractColumnsTimes(cross_.data() + begin, cross_.rows(), count, n, border.data(), segment.data());
     }
     segment /= pivot;
@@ -196,6 +202,10 @@ Status GridPosterior::Rebuild(const MaternHyper& hyper) {
   if (!hyper.Valid(dims(), &why)) return Status::Error("hyper-parameters: " + why);
   const Eigen::Index n = static_cast<Eigen::Index>(observations_.size());
   Eigen::MatrixXd covariance = KernelMatrix(ObservedInputs(), ObservedInputs(), hyper);
+  if (basis_.cols() > 0) {
+    const Eigen::MatrixXd observed_basis = ObservedBasis();
+    covariance.noalias() += observed_basis * observed_basis.transpose();
+  }
   covariance.diagonal() += hyper.noise_variance * ObservedNoiseMultipliers();
   const Eigen::LLT<Eigen::MatrixXd> llt(covariance);
   const auto diagonal = llt.matrixLLT().diagonal();
@@ -219,13 +229,15 @@ void GridPosterior::RecomputeFrom(const Eigen::MatrixXd& cholesky_lower) {
   for (Eigen::Index i = 0; i < n; ++i) {
     const int arm = observations_[static_cast<std::size_t>(i)].arm;
     MaternRowScaled(scaled_grid_, scaled_grid_.row(arm).transpose(), hyper_.signal_variance, cross.col(i));
+    if (basis_.cols() > 0) cross.col(i).noalias() += basis_ * basis_.row(arm).transpose();
   }
   lower.transpose().solveInPlace<Eigen::OnTheRight>(cross);
 
   whitened_.head(n) = ObservedResiduals();
   lower.solveInPlace(whitened_.head(n));
   mean_ = prior_mean_ + cross * whitened_.head(n);
-  variance_ = (hyper_.signal_variance - cross.rowwise().squaredNorm().array()).matrix();
+  variance_ = (hyper_.signal_variance + basis_.rowwise().squaredNorm().array() -
+               cross.rowwise().squaredNorm().array()).matrix();
 }
 
 Eigen::VectorXd GridPosterior::stddev() const { return variance_.cwiseMax(0.0).cwiseSqrt(); }
@@ -260,8 +272,9 @@ Result<Eigen::VectorXd> GridPosterior::VarianceGivenPending(const std::vector<in
   for (Eigen::Index j = 0; j < p; ++j) {
     const int arm = pending_arms[static_cast<std::size_t>(j)];
     const Eigen::VectorXd pending_border = pending_cross.row(arm).head(j).transpose();
-    const double pivot_squared = hyper_.signal_variance + hyper_.noise_variance * noise_multiplier -
-                                 (hyper_.signal_variance - pending_cross(arm, j)) - pending_border.squaredNorm();
+    const double prior_variance = PriorVariance(arm);
+    const double pivot_squared = prior_variance + hyper_.noise_variance * noise_multiplier -
+                                 (prior_variance - pending_cross(arm, j)) - pending_border.squaredNorm();
     if (!PositiveFinite(pivot_squared)) return PivotError(arm, pivot_squared);
     auto row = pending_cross.col(j);
     if (j > 0) row.noalias() -= pending_cross.leftCols(j) * pending_border;
@@ -274,19 +287,14 @@ Result<Eigen::VectorXd> GridPosterior::VarianceGivenPending(const std::vector<in
 Eigen::MatrixXd GridPosterior::CovarianceColumns(const std::vector<int>& arms) const {
   const Eigen::Index n = static_cast<Eigen::Index>(observations_.size());
   const Eigen::Index p = static_cast<Eigen::Index>(arms.size());
-  Eigen::MatrixXd borders(n, p), scaled(dims(), p), columns(grid_.rows(), p);
-  for (Eigen::Index j = 0; j < p; ++j) {
-    const int arm = arms[static_cast<std::size_t>(j)];
-    borders.col(j) = cross_.row(arm).head(n).transpose();
-    scaled.col(j) = scaled_grid_.row(arm).transpose();
-  }
+  Eigen::MatrixXd borders(n, p), columns(grid_.rows(), p);
+  for (Eigen::Index j = 0; j < p; ++j) borders.col(j) = cross_.row(arms[static_cast<std::size_t>(j)]).head(n).transpose();
   // k(P_j, grid) - l_j^T V, block by block of arms so that a block of V read once serves every column.
   const Eigen::Index block = StreamBlockRows(n);
   for (Eigen::Index begin = 0; begin < grid_.rows(); begin += block) {
     const Eigen::Index count = std::min(block, grid_.rows() - begin);
     for (Eigen::Index j = 0; j < p; ++j) {
-      auto segment = columns.col(j).segment(begin, count);
-      MaternRowScaledRange(scaled_grid_, begin, scaled.col(j), hyper_.signal_variance, segment);
+      KernelRowRange(begin, arms[static_cast<std::size_t>(j)], columns.col(j).segment(begin, count));
     }
     Eigen::Index j = 0;
     for (; j + 2 <= p; j += 2) {
@@ -300,6 +308,34 @@ Eigen::MatrixXd GridPosterior::CovarianceColumns(const std::vector<int>& arms) c
     }
   }
   return columns;
+}
+
+void GridPosterior::KernelRowRange(Eigen::Index begin, int arm, Eigen::Ref<Eigen::VectorXd> out) const {
+  MaternRowScaledRange(scaled_grid_, begin, scaled_grid_.row(arm).transpose(), hyper_.signal_variance, out);
+  if (basis_.cols() > 0) out.noalias() += basis_.middleRows(begin, out.size()) * basis_.row(arm).transpose();
+}
+
+double GridPosterior::PriorVariance(int arm) const {
+  return basis_.cols() > 0 ? hyper_.signal_variance + basis_.row(arm).squaredNorm() : hyper_.signal_variance;
+}
+
+Eigen::MatrixXd GridPosterior::ObservedBasis() const {
+  Eigen::MatrixXd rows(static_cast<Eigen::Index>(observations_.size()), basis_.cols());
+  for (std::size_t i = 0; i < observations_.size(); ++i)
+    rows.row(static_cast<Eigen::Index>(i)) = basis_.row(observations_[i].arm);
+  return rows;
+}
+
+GridPosterior::Coefficients GridPosterior::BasisPosterior() const {
+  const Eigen::Index n = static_cast<Eigen::Index>(observations_.size());
+  const Eigen::Index p = basis_.cols();
+  Coefficients coefficients{Eigen::VectorXd::Zero(p), Eigen::MatrixXd::Identity(p, p)};
+  if (p == 0 || n == 0) return coefficients;
+  Eigen::MatrixXd whitened_basis = ObservedBasis();  // G = L^-1 H(X)
+  cholesky_.topLeftCorner(n, n).triangularView<Eigen::Lower>().solveInPlace(whitened_basis);
+  coefficients.mean = whitened_basis.transpose() * whitened_.head(n);
+  coefficients.covariance -= whitened_basis.transpose() * whitened_basis;
+  return coefficients;
 }
 
 const Eigen::VectorXd* GridPosterior::CachedColumn(int arm) const {
@@ -366,7 +402,7 @@ Eigen::VectorXd GridPosterior::ObservedNoiseMultipliers() const {
 }
 
 std::size_t GridPosterior::MemoryBytes() const {
-  const auto doubles = grid_.size() + scaled_grid_.size() + prior_mean_.size() + cholesky_.size() +
+  const auto doubles = grid_.size() + scaled_grid_.size() + prior_mean_.size() + basis_.size() + cholesky_.size() +
                        whitened_.size() + cross_.size() + mean_.size() + variance_.size() +
                        hyper_.length_scales.size();
   const auto cached = static_cast<Eigen::Index>(column_cache_.size()) * grid_.rows();

@@ -10,6 +10,13 @@
 // Observe() borders L with one row, appends one row of V and updates mean and var from that row alone;
 // Rebuild() recomputes everything from the observations, for new hyper-parameters.
 //
+// A basis H (M x p, optional) adds the fixed low-rank term H H^T to the kernel: k(a, b) = k_matern(a, b) +
+// h_a . h_b. With H = [m_sim, 1] C, C the Cholesky factor of B, this is the linear mean rho * m_sim + b with
+// (rho, b) ~ N(beta0, B) integrated out (Rasmussen and Williams, GPML §2.7; Kennedy and O'Hagan's
+// autoregressive prior): the caller passes the prior mean H beta0 and the posterior stays exact, with
+// every update below unchanged in cost but for O(p·M) per kernel row. BasisPosterior() gives the
+// posterior of the coefficients.
+//
 // Conventions. Grid rows are in the study's scaled units; the caller standardises the outputs and supplies
 // the prior mean over the grid. Observation i has noise variance noise_variance * multiplier_i (an arm
 // summarised from k runs: multiplier 1/k). Arms may be observed any number of times. No jitter is added
@@ -45,7 +52,9 @@ class GridPosterior {
   // The prior: no observations, mean = prior_mean, variance = sf2 everywhere. grid is M x d (M >= 1,
   // d >= 1, finite), hyper must be Valid(d), prior_mean has M finite entries. Fails with a message
   // naming the argument otherwise.
-  static Result<GridPosterior> Create(Eigen::MatrixXd grid, const MaternHyper& hyper, Eigen::VectorXd prior_mean);
+  // basis: M x p (p >= 0) finite, or empty for none.
+  static Result<GridPosterior> Create(Eigen::MatrixXd grid, const MaternHyper& hyper, Eigen::VectorXd prior_mean,
+                                      Eigen::MatrixXd basis = Eigen::MatrixXd());
 
   // Conditions on y observed at `arm` with noise noise_variance * noise_multiplier, in O(n·M): one
   // kernel row over the grid, one gemv with the stored V, O(M) updates of mean and variance. Fails (and
@@ -100,6 +109,19 @@ class GridPosterior {
   Eigen::VectorXd ObservedResiduals() const;
   Eigen::VectorXd ObservedNoiseMultipliers() const;
 
+  // The posterior of the basis coefficients c (prior N(0, I), so that the kernel's extra term is H c):
+  // mean G^T w and covariance I - G^T G with G = L^-1 H(X). p = 0 gives empty results. O(n^2 p).
+  struct Coefficients {
+    Eigen::VectorXd mean;
+    Eigen::MatrixXd covariance;
+  };
+  Coefficients BasisPosterior() const;
+  const Eigen::MatrixXd& basis() const { return basis_; }
+  // The observed arms' rows of the basis (n x p), for a refit's FitOptions::basis.
+  Eigen::MatrixXd ObservedBasis() const;
+  // k(arm, arm) before any observation: sf2 + |h_arm|^2.
+  double PriorVariance(int arm) const;
+
   const std::vector<Observation>& observations() const { return observations_; }
   int arms() const { return static_cast<int>(grid_.rows()); }
   int dims() const { return static_cast<int>(grid_.cols()); }
@@ -126,6 +148,8 @@ class GridPosterior {
   void SetHyper(const MaternHyper& hyper);
   // Recomputes the state from observations_ under hyper_, given the Cholesky factor of K(X, X) + N.
   void RecomputeFrom(const Eigen::MatrixXd& cholesky_lower);
+  // out(i) = k(g_arm, g_{begin+i}), basis term included, for the arms [begin, begin + out.size()).
+  void KernelRowRange(Eigen::Index begin, int arm, Eigen::Ref<Eigen::VectorXd> out) const;
   // The cached covariance column of `arm`, or null.
   const Eigen::VectorXd* CachedColumn(int arm) const;
   // Cov(f(arms[j]), f(grid)) as column j (M x arms.size()), from one streaming pass over V.
@@ -134,6 +158,7 @@ class GridPosterior {
   Eigen::MatrixXd grid_;         // M x d, scaled units
   Eigen::MatrixXd scaled_grid_;  // ScalePoints(grid_, length scales), for MaternRowScaled
   Eigen::VectorXd prior_mean_;   // M
+  Eigen::MatrixXd basis_;        // M x p, p = 0 without a basis
   MaternHyper hyper_;
   std::vector<Observation> observations_;
   Eigen::MatrixXd cholesky_;     // capacity x capacity; the top-left n x n is L

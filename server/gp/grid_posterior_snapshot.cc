@@ -1,11 +1,12 @@
-// GridPosterior::Serialize and Deserialize: the snapshot format (version 1).
+// GridPosterior::Serialize and Deserialize: the snapshot format (version 2).
 //
-//   "GPGRID\0\1"                      8 bytes: magic and format version
+//   "GPGRID\0\2"                      8 bytes: magic and format version
 //   uint32 0x01020304                 byte-order marker (the writer's native order)
-//   int64 M, d, n                     arms, parameters, observations
+//   int64 M, d, n, p                  arms, parameters, observations, basis columns
 //   double l[d], sf2, sigma_n^2       hyper-parameters
 //   double grid[M*d]                  column-major
 //   double prior_mean[M]
+//   double basis[M*p]                 column-major
 //   n x { int64 arm, double y, double noise_multiplier }
 //   double L[n*n]                     column-major, upper triangle zero
 //   double w[n]
@@ -26,7 +27,7 @@
 namespace gaitopt::gp {
 namespace {
 
-constexpr char kMagic[8] = {'G', 'P', 'G', 'R', 'I', 'D', '\0', '\1'};
+constexpr char kMagic[8] = {'G', 'P', 'G', 'R', 'I', 'D', '\0', '\2'};
 constexpr std::uint32_t kByteOrderMarker = 0x01020304;
 
 class Writer {
@@ -75,11 +76,13 @@ std::string GridPosterior::Serialize() const {
   out.Put(static_cast<std::int64_t>(arms));
   out.Put(static_cast<std::int64_t>(dims));
   out.Put(static_cast<std::int64_t>(n));
+  out.Put(static_cast<std::int64_t>(basis_.cols()));
   out.Doubles(hyper_.length_scales.data(), dims);
   out.Put(hyper_.signal_variance);
   out.Put(hyper_.noise_variance);
   out.Doubles(grid_.data(), grid_.size());
   out.Doubles(prior_mean_.data(), arms);
+  out.Doubles(basis_.data(), basis_.size());
   for (const Observation& observation : observations_) {
     out.Put(static_cast<std::int64_t>(observation.arm));
     out.Put(observation.y);
@@ -98,22 +101,24 @@ Result<GridPosterior> GridPosterior::Deserialize(std::string_view bytes) {
   Reader in(bytes);
   char magic[sizeof kMagic];
   std::uint32_t marker = 0;
-  std::int64_t arms = 0, dims = 0, n = 0;
+  std::int64_t arms = 0, dims = 0, n = 0, p = 0;
   if (!in.Raw(magic, sizeof magic) || std::memcmp(magic, kMagic, sizeof kMagic) != 0) {
     return Status::Error("not a grid posterior snapshot (or a format version this build cannot read)");
   }
   if (!in.Get(&marker) || marker != kByteOrderMarker) {
     return Status::Error("grid posterior snapshot was written with another byte order");
   }
-  if (!in.Get(&arms) || !in.Get(&dims) || !in.Get(&n)) return Status::Error("grid posterior snapshot is truncated");
+  if (!in.Get(&arms) || !in.Get(&dims) || !in.Get(&n) || !in.Get(&p)) return Status::Error("grid posterior snapshot is truncated");
   // Sizes first, against the bytes actually present, so that a corrupt header cannot ask for a huge
-  // allocation: the payload is exactly 8 * (d + 2 + M*d + M + 3n + n^2 + n + M*n + 2M) bytes.
+  // allocation: the payload is exactly 8 * (d + 2 + M*d + M + M*p + 3n + n^2 + n + M*n + 2M) bytes.
   const double expected = 8.0 * (static_cast<double>(dims) + 2 + static_cast<double>(arms) * dims + arms +
+                                 static_cast<double>(arms) * p +
                                  3.0 * n + static_cast<double>(n) * n + n + static_cast<double>(arms) * n + 2.0 * arms);
-  if (arms < 1 || dims < 1 || n < 0 || arms > std::numeric_limits<int>::max() ||
+  if (arms < 1 || dims < 1 || n < 0 || p < 0 || arms > std::numeric_limits<int>::max() ||
       expected != static_cast<double>(in.remaining())) {
     return Status::Error("grid posterior snapshot has inconsistent sizes (M = " + std::to_string(arms) +
-                         ", d = " + std::to_string(dims) + ", n = " + std::to_string(n) + ") or is truncated");
+                         ", d = " + std::to_string(dims) + ", n = " + std::to_string(n) +
+                         ", p = " + std::to_string(p) + ") or is truncated");
   }
 
   MaternHyper hyper;
@@ -125,7 +130,9 @@ Result<GridPosterior> GridPosterior::Deserialize(std::string_view bytes) {
   in.Doubles(grid.data(), grid.size());
   Eigen::VectorXd prior_mean(arms);
   in.Doubles(prior_mean.data(), arms);
-  Result<GridPosterior> created = Create(std::move(grid), hyper, std::move(prior_mean));
+  Eigen::MatrixXd basis(arms, p);
+  in.Doubles(basis.data(), basis.size());
+  Result<GridPosterior> created = Create(std::move(grid), hyper, std::move(prior_mean), std::move(basis));
   if (!created.ok()) return Status::Error("grid posterior snapshot: " + created.message());
   GridPosterior posterior = std::move(created).value();
 

@@ -68,11 +68,14 @@ PriorData GridPrior(int repeats) {
 // --- The index and the proposals -----------------------------------------------------------------------
 
 TEST(UclIndex, AskAtStepTIsTheArgmaxOfMeanPlusSdTimesUclQuantileOfAnIndependentSolve) {
-  const StudyConfig config = MustParse(UclStudy());
+  json study = UclStudy();
+  study["algorithm"]["initial_design"] = 0;
+  study["algorithm"]["refit_every"] = 0;
+  const StudyConfig config = MustParse(study);
   std::unique_ptr<UclOptimizer> ucl = MustCreate(config);
   ASSERT_TRUE(ucl);
   const ArmGrid grid(config.space);
-  // Four trials asked and told one at a time (past the kStandardiseAfter warm-up), none pending.
+  // Four trials asked and told one at a time, none pending.
   std::vector<double> rewards;
   std::vector<int> arms;
   for (int i = 0; i < 4; ++i) {
@@ -82,11 +85,11 @@ TEST(UclIndex, AskAtStepTIsTheArgmaxOfMeanPlusSdTimesUclQuantileOfAnIndependentS
     arms.push_back(grid.NearestArm(point).value());
   }
   ASSERT_TRUE(ucl->pending().empty());
-  // Standardised by the first three rewards (mean, sample sd), then fixed.
-  const double mean = (rewards[0] + rewards[1] + rewards[2]) / 3.0;
+  // Without a prior: standardised by every reward so far (mean, sample sd).
+  const double mean = (rewards[0] + rewards[1] + rewards[2] + rewards[3]) / 4.0;
   double squares = 0.0;
-  for (int i = 0; i < 3; ++i) squares += (rewards[i] - mean) * (rewards[i] - mean);
-  const double sd = std::sqrt(squares / 2.0);
+  for (int i = 0; i < 4; ++i) squares += (rewards[i] - mean) * (rewards[i] - mean);
+  const double sd = std::sqrt(squares / 3.0);
   EXPECT_NEAR(ucl->reward_mean(), mean, 1e-12);
   EXPECT_NEAR(ucl->reward_sd(), sd, 1e-12);
   const Eigen::MatrixXd rows = grid.ScaledRows();
@@ -97,9 +100,9 @@ TEST(UclIndex, AskAtStepTIsTheArgmaxOfMeanPlusSdTimesUclQuantileOfAnIndependentS
     y(i) = (rewards[i] - mean) / sd;
   }
   gp::MaternHyper hyper;
-  hyper.length_scales = Eigen::VectorXd::Constant(2, kUclDefaultLengthScale);
-  hyper.signal_variance = kUclDefaultSignalVariance;
-  hyper.noise_variance = kUclDefaultNoiseVariance;
+  hyper.length_scales = Eigen::VectorXd::Constant(2, kUclLengthScale);
+  hyper.signal_variance = 1.0;
+  hyper.noise_variance = kUclRobotNoiseVariance;
   Result<gp::Prediction> reference = gp::Predict(x, y, Eigen::VectorXd::Ones(4), hyper, rows);
   ASSERT_TRUE(reference.ok()) << reference.message();
   const int t = 5;
@@ -130,11 +133,13 @@ TEST(UclIndex, TellReleasesThePendingArmAndTellFailedReleasesItWithoutAnObservat
   std::unique_ptr<UclOptimizer> ucl = MustCreate(config);
   ASSERT_TRUE(ucl);
   const Point first = ucl->Ask().value();
-  EXPECT_EQ(first, ArmGrid(config.space).PointOf(0));  // no data: every Q ties, the lowest arm wins
+  // No prior: the study starts with its space-filling design.
+  const ArmGrid grid(config.space);
+  EXPECT_EQ(first, grid.PointOf(SpaceFillingArms(grid, config.ucl.initial_design, config.seed).front()));
   ucl->TellFailed(first);
   EXPECT_TRUE(ucl->pending().empty());
   EXPECT_EQ(ucl->posterior().observation_count(), 0);
-  EXPECT_EQ(ucl->Ask().value(), first);  // released, and the posterior is still flat
+  EXPECT_EQ(ucl->Ask().value(), first);  // released: the design's first arm is free again
   const Point other = ucl->Ask().value();
   EXPECT_NE(other, first);  // the first is pending again
   ucl->Tell(other, -3.0);
@@ -188,21 +193,135 @@ TEST(UclIndex, WithAPriorTheFirstAskIsTheArmWithTheLargestPriorIndex) {
   EXPECT_DOUBLE_EQ(first[1], 1.5);
 }
 
-TEST(UclRefit, RefitEveryKRefitsAfterTheKthObservation) {
-  json study = UclStudy();
-  study["algorithm"]["refit_every"] = 5;
-  std::unique_ptr<UclOptimizer> ucl = MustCreate(MustParse(study));
+TEST(UclRefit, ByDefaultEveryObservationFromTheMinimumOnIsRefitted) {
+  const StudyConfig config = MustParse(UclStudy());
+  ASSERT_EQ(config.ucl.refit_every, 1);
+  std::unique_ptr<UclOptimizer> ucl = MustCreate(config);
   ASSERT_TRUE(ucl);
-  for (int i = 0; i < 4; ++i) {
+  const int minimum = UclMinimumFitObservations(2);
+  for (int i = 0; i < minimum - 1; ++i) {
     const Point point = ucl->Ask().value();
     ucl->Tell(point, CostAt(point));
   }
   EXPECT_EQ(json::parse(ucl->HyperparametersJson()).at("source"), "default");
-  const Point point = ucl->Ask().value();
-  ucl->Tell(point, CostAt(point));
+  EXPECT_EQ(ucl->fits(), 0);
+  for (int i = minimum - 1; i < minimum + 1; ++i) {
+    const Point point = ucl->Ask().value();
+    ucl->Tell(point, CostAt(point));
+  }
   const json hyper = json::parse(ucl->HyperparametersJson());
-  EXPECT_EQ(hyper.at("source"), "refit after 5 observations");
-  EXPECT_NE(hyper.at("length_scales").at("duty").get<double>(), kUclDefaultLengthScale);
+  EXPECT_EQ(hyper.at("source"), "refit after " + std::to_string(minimum + 1) + " observations");
+  EXPECT_EQ(ucl->fits(), 2);
+  EXPECT_NE(hyper.at("length_scales").at("duty").get<double>(), kUclLengthScale);
+  // Inside the bounds of every fit, the noise at or above the floor.
+  EXPECT_LE(hyper.at("length_scales").at("duty").get<double>(), kUclMaxLengthScale);
+  EXPECT_GE(hyper.at("noise_variance").get<double>(), hyper.at("noise_floor").get<double>());
+}
+
+TEST(UclRefit, RefitEveryKRefitsAfterEveryKthObservationOnly) {
+  json study = UclStudy();
+  study["algorithm"]["refit_every"] = 4;
+  std::unique_ptr<UclOptimizer> ucl = MustCreate(MustParse(study));
+  ASSERT_TRUE(ucl);
+  for (int i = 0; i < 9; ++i) {
+    const Point point = ucl->Ask().value();
+    ucl->Tell(point, CostAt(point));
+  }
+  EXPECT_EQ(ucl->fits(), 1);  // at 8: 4 is below the minimum of 6
+  EXPECT_EQ(json::parse(ucl->HyperparametersJson()).at("source"), "refit after 8 observations");
+}
+
+// --- Ties, the space-filling start, the noise floor and the affine prior ---------------------------------
+
+TEST(ChooseLargest, TiesAreDrawnFromTheSeedAndOnlyTiedEligibleArmsAreChosen) {
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(10);
+  q(2) = q(5) = q(7) = 1.0;
+  q(9) = 1.0 - 1e-6;  // close, not tied
+  std::vector<bool> eligible(10, true);
+  eligible[7] = false;
+  std::set<int> chosen;
+  for (std::uint64_t seed = 0; seed < 40; ++seed) {
+    SplitMix64 rng(seed);
+    const int arm = ChooseLargest(q, eligible, &rng);
+    EXPECT_TRUE(arm == 2 || arm == 5) << arm;
+    chosen.insert(arm);
+  }
+  EXPECT_EQ(chosen.size(), 2u);  // both tied arms come up, not only the lower index
+  q(5) = 2.0;
+  SplitMix64 rng(1);
+  EXPECT_EQ(ChooseLargest(q, eligible, &rng), 5);
+}
+
+TEST(SpaceFillingArms, DistinctStratifiedAndSeeded) {
+  // 8 x 8 grid: the first 4 points of a (digitally shifted) Sobol sequence put one point in each quarter
+  // of every axis, i.e. grid indices / 2 are a permutation of 0..3 per axis.
+  json study = UclStudy();
+  study["space"][0]["steps"] = 8;
+  study["space"][1]["steps"] = 8;
+  const ArmGrid grid(MustParse(study).space);
+  std::set<int> firsts;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    const std::vector<int> arms = SpaceFillingArms(grid, 4, seed);
+    ASSERT_EQ(arms.size(), 4u);
+    EXPECT_EQ(std::set<int>(arms.begin(), arms.end()).size(), 4u);
+    for (int d = 0; d < 2; ++d) {
+      std::set<int> quarters;
+      for (int arm : arms) quarters.insert(grid.IndicesOf(arm)[static_cast<std::size_t>(d)] / 2);
+      EXPECT_EQ(quarters.size(), 4u) << "seed " << seed << " axis " << d;
+    }
+    EXPECT_EQ(SpaceFillingArms(grid, 4, seed), arms);
+    firsts.insert(arms.front());
+  }
+  EXPECT_GT(firsts.size(), 10u);  // the start depends on the seed, never always arm 0
+  EXPECT_EQ(SpaceFillingArms(grid, 1000, 3).size(), 64u);  // capped at the grid, all distinct
+}
+
+TEST(UclIndex, WithoutAPriorTheFirstAsksAreTheDesignAndThenTheIndex) {
+  const StudyConfig config = MustParse(UclStudy());
+  std::unique_ptr<UclOptimizer> ucl = MustCreate(config);
+  ASSERT_TRUE(ucl);
+  const ArmGrid grid(config.space);
+  const std::vector<int> design = SpaceFillingArms(grid, config.ucl.initial_design, config.seed);
+  for (int arm : design) {
+    const Point point = ucl->Ask().value();
+    EXPECT_EQ(point, grid.PointOf(arm));
+    ucl->Tell(point, CostAt(point));
+  }
+}
+
+TEST(NoiseFloor, IsTheLargestOfTheFloorTheStatedNoiseAndALowerBoundOnTheRepeatsScatter) {
+  EXPECT_EQ(NoiseFloor({}, 0.0, 2.0), kUclNoiseFloor);
+  EXPECT_DOUBLE_EQ(NoiseFloor({}, 1.0, 2.0), 0.25);  // (noise_sd / reward_sd)^2
+  // Arm 1 run 3 times (0, 1, 2), arm 4 twice (5, 7), arm 6 once: s^2 = (2 + 2) / 3 with 3 degrees of
+  // freedom; chi2_0.9(3) = 6.251388631170325 (scipy.stats.chi2.ppf(0.9, 3)).
+  const std::vector<std::pair<int, double>> values = {{1, 0.0}, {1, 1.0}, {1, 2.0}, {4, 5.0}, {4, 7.0}, {6, 9.0}};
+  EXPECT_NEAR(NoiseFloor(values, 0.0, 1.0), (4.0 / 3.0) * 3.0 / 6.251388631170325, 1e-12);
+  EXPECT_DOUBLE_EQ(NoiseFloor(values, 10.0, 1.0), 100.0);
+}
+
+TEST(UclAffinePrior, LearnsTheScaleAndOffsetOfARobotThatIsAScaledShiftedSimulator) {
+  // The robot's cost is 2 x the simulation's + 5: reward_robot = 2 reward_sim - 5, seen at 16 arms.
+  json study = UclStudy("ucl", "sim");
+  study["budget"] = 20;
+  const StudyConfig config = MustParse(study);
+  const ArmGrid grid(config.space);
+  std::unique_ptr<UclOptimizer> ucl = MustCreate(config, GridPrior(1));
+  ASSERT_TRUE(ucl);
+  for (int arm = 0; arm < 16; ++arm) ucl->Tell(grid.PointOf(arm), 2.0 * CostAt(grid.PointOf(arm)) + 5.0);
+  const json map = json::parse(ucl->HyperparametersJson()).at("map");
+  ASSERT_FALSE(map.is_null());
+  EXPECT_NEAR(map.at("reward_units").at("a").get<double>(), 2.0, 0.05) << map.dump();
+  EXPECT_NEAR(map.at("reward_units").at("b").get<double>(), -5.0, 0.5) << map.dump();
+  // The four arms it never saw are predicted from the map to within 2% of the robot's range (0.2).
+  for (int arm = 16; arm < 20; ++arm) {
+    const double predicted = ucl->reward_mean() + ucl->reward_sd() * ucl->posterior().mean()(arm);
+    EXPECT_NEAR(predicted, -(2.0 * CostAt(grid.PointOf(arm)) + 5.0), 0.2) << arm;
+  }
+  // The plain prior cannot learn it and reports no map.
+  study["algorithm"]["prior_model"] = "plain";
+  std::unique_ptr<UclOptimizer> plain = MustCreate(MustParse(study), GridPrior(1));
+  ASSERT_TRUE(plain);
+  EXPECT_TRUE(json::parse(plain->HyperparametersJson()).at("map").is_null());
 }
 
 // --- Priors --------------------------------------------------------------------------------------------
@@ -244,11 +363,13 @@ TEST(SummarisePrior, RefusesAPriorWithFewerThanTwoArms) {
   EXPECT_NE(summary.message().find("at least 2"), std::string::npos) << summary.message();
 }
 
-TEST(UclPrior, ThePriorMeanIsThePriorFitsPosteriorMeanAndItsHyperParametersCarryOver) {
+TEST(UclPrior, ThePriorMeanIsThePriorFitsPosteriorMeanItsLengthScalesCarryOverAndItsNoiseDoesNot) {
   const StudyConfig config = MustParse(UclStudy("ucl", "sim"));
   const PriorData prior = GridPrior(2);
   std::unique_ptr<UclOptimizer> ucl = MustCreate(config, prior);
   ASSERT_TRUE(ucl);
+  ASSERT_TRUE(ucl->prior_hyper().has_value());
+  const gp::MaternHyper& fitted = *ucl->prior_hyper();
   const ArmGrid grid(config.space);
   Result<PriorSummary> summary = SummarisePrior(prior, grid);
   ASSERT_TRUE(summary.ok());
@@ -262,18 +383,30 @@ TEST(UclPrior, ThePriorMeanIsThePriorFitsPosteriorMeanAndItsHyperParametersCarry
     multipliers(i) = summary->arms[i].noise_multiplier;
     EXPECT_DOUBLE_EQ(multipliers(i), 0.5);
   }
-  Result<gp::MaternHyper> fitted = gp::FitHyperparameters(x, y, multipliers, gp::HyperBounds{}, 5, config.seed);
-  ASSERT_TRUE(fitted.ok());
-  EXPECT_EQ(ucl->posterior().hyper().length_scales, fitted->length_scales);
-  EXPECT_EQ(ucl->posterior().hyper().noise_variance, fitted->noise_variance);
-  Result<gp::Prediction> reference = gp::Predict(x, y, multipliers, *fitted, rows);
+  // The prior fit is a MAP fit: at least as probable as a start at the prior's mode would be, and no
+  // better point is found by a fit from many more starts.
+  gp::FitOptions options;
+  options.bounds = UclBounds(grid, kUclNoiseFloor);
+  options.prior = gp::HyperPrior::Default(2);
+  options.random_starts = 30;
+  options.seed = 99;
+  Result<gp::MaternHyper> many = gp::FitHyperparameters(x, y, multipliers, options);
+  ASSERT_TRUE(many.ok());
+  const auto objective = [&](const gp::MaternHyper& hyper) {
+    return gp::LogMarginalPosterior(x, y, multipliers, hyper, *options.prior)->value;
+  };
+  EXPECT_GE(objective(fitted), objective(*many) - 1e-6);
+  EXPECT_EQ(ucl->posterior().hyper().length_scales, fitted.length_scales);
+  EXPECT_EQ(ucl->posterior().hyper().noise_variance, kUclRobotNoiseVariance);  // the robot's own noise
+  EXPECT_EQ(ucl->posterior().hyper().signal_variance, kUclDiscrepancyVariance);  // affine: delta's
+  Result<gp::Prediction> reference = gp::Predict(x, y, multipliers, fitted, rows);
   ASSERT_TRUE(reference.ok());
   for (int arm = 0; arm < grid.arms(); ++arm)
-    EXPECT_NEAR(ucl->posterior().prior_mean()(arm), reference->mean(arm), 1e-9) << arm;
+    EXPECT_NEAR(ucl->prior_mean()(arm), reference->mean(arm), 1e-9) << arm;
   EXPECT_EQ(ucl->posterior().observation_count(), 0);  // the prior is a mean, not observations
 }
 
-TEST(UclPrior, ALargePriorIsFittedOnASeededSubsetAndItsMeanConditionsOnEveryArm) {
+TEST(UclPrior, ALargePriorIsFittedOnADeterministicSubsetAndItsMeanConditionsOnEveryArm) {
   // 25 x 24 = 600 arms, more than kUclPriorFitArms.
   json study = UclStudy("ucl", "sim");
   study["space"][0]["steps"] = 25;
@@ -295,14 +428,17 @@ TEST(UclPrior, ALargePriorIsFittedOnASeededSubsetAndItsMeanConditionsOnEveryArm)
   const Eigen::MatrixXd rows = grid.ScaledRows();
   Eigen::VectorXd y(grid.arms()), multipliers = Eigen::VectorXd::Ones(grid.arms());
   for (int i = 0; i < grid.arms(); ++i) y(i) = summary->arms[static_cast<std::size_t>(i)].y;
-  Result<gp::Prediction> reference = gp::Predict(rows, y, multipliers, ucl->posterior().hyper(), rows);
+  Result<gp::Prediction> reference = gp::Predict(rows, y, multipliers, *ucl->prior_hyper(), rows);
   ASSERT_TRUE(reference.ok()) << reference.message();
   for (int arm = 0; arm < grid.arms(); arm += 7)
-    EXPECT_NEAR(ucl->posterior().prior_mean()(arm), reference->mean(arm), 1e-8) << arm;
-  // Deterministic: the same study and prior give the same hyper-parameters.
-  std::unique_ptr<UclOptimizer> again = MustCreate(config, prior);
+    EXPECT_NEAR(ucl->prior_mean()(arm), reference->mean(arm), 1e-8) << arm;
+  // Deterministic and independent of the study's seed: another seed gives the same prior fit.
+  json other_seed = study;
+  other_seed["algorithm"]["seed"] = 12345;
+  std::unique_ptr<UclOptimizer> again = MustCreate(MustParse(other_seed), prior);
   ASSERT_TRUE(again);
-  EXPECT_EQ(again->posterior().hyper().length_scales, ucl->posterior().hyper().length_scales);
+  EXPECT_EQ(again->prior_hyper()->length_scales, ucl->prior_hyper()->length_scales);
+  EXPECT_EQ(again->prior_hyper()->signal_variance, ucl->prior_hyper()->signal_variance);
 }
 
 TEST(UclPrior, APriorStudyWithNoUsableTrialsIsRefused) {
@@ -325,8 +461,11 @@ TEST(UclPrior, APriorStudyWithNoUsableTrialsIsRefused) {
 TEST(UclSettings, DefaultsAreFilledInAndRoundTrip) {
   const StudyConfig config = MustParse(UclStudy());
   EXPECT_EQ(config.ucl.policy, "argmax");
-  EXPECT_EQ(config.ucl.refit_every, 0);
+  EXPECT_EQ(config.ucl.refit_every, 1);
   EXPECT_EQ(config.ucl.fit_starts, 5);
+  EXPECT_EQ(config.ucl.prior_model, "affine");
+  EXPECT_EQ(config.ucl.initial_design, 4);  // 2 d without a prior
+  EXPECT_EQ(MustParse(UclStudy("ucl", "sim")).ucl.initial_design, 0);
   json study = UclStudy();
   study["algorithm"].update({{"policy", "softmax"}, {"temperature", 0.5}, {"refit_every", 4}, {"fit_starts", 8}});
   const StudyConfig softmax = MustParse(study);
@@ -509,7 +648,7 @@ TEST_F(UclStudyTest, EveryResultStoresASnapshotThatPosteriorAndBestRead) {
   const json& arm = best->at("posterior_best");
   EXPECT_DOUBLE_EQ(arm.at("parameters").at("duty").get<double>(), 0.5);
   EXPECT_DOUBLE_EQ(arm.at("parameters").at("sweep_rad").get<double>(), 1.5);
-  EXPECT_EQ(arm.at("observed").at("trials"), 1);
+  EXPECT_GE(arm.at("observed").at("trials").get<int>(), 1);
   EXPECT_TRUE(arm.at("observed").at("mean_specific_resistance").is_number());
   EXPECT_TRUE(best->at("best").is_object());  // the lowest-cost trial is still reported
 }
