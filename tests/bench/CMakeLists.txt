@@ -32,12 +32,18 @@ gtest_discover_tests(paired_stats_test)
 add_test(NAME golden.paired_stats_reproducible
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/golden/make_paired_stats_golden.py --check)
 
-# The paper's comparison (Table II, Fig. 4) on the simulated robot; docs/RESULTS.md quotes it.
+# The paper's comparison (Table II, Fig. 4) on the simulated robot, paired over epochs against a reference
+# no method ran; docs/RESULTS.md quotes it.
 add_executable(compare
+  bench_trials.cc
   compare.cc
+  compare_options.cc
+  compare_report.cc
+  reference.cc
   regret_svg.cc
 )
-target_link_libraries(compare PRIVATE gaitopt_server_core gaitopt_sim_model CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(compare PRIVATE gaitopt_server_core gaitopt_sim_model gaitopt_paired_stats CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
 
 # The bo_suite benchmark (tests/bench/bo_suite.py): an agent answering trials from a known noisy test
 # function, so ucl runs through the real server over DDS. Its --quick run is a smoke test of the path.

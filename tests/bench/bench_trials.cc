@@ -1,0 +1,91 @@
+#include "tests/bench/bench_trials.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <mutex>
+#include <thread>
+
+#include "gait/cost.h"
+
+namespace gaitopt::bench {
+
+Trial RunTrial(const server::StudyConfig& config, const server::Point& point, const sim::ModelParams& params,
+               sim::RealityGap* gap) {
+  const sim::TrialSpec spec{config.GaitAt(point), config.trial.duration_s, config.trial.sample_rate_hz};
+  Result<sim::TrialRecord> record = gap ? gap->RunTrial(params, spec) : sim::QrhexModel(params).Run(spec);
+  Trial trial{point, std::nullopt, std::nullopt};
+  if (!record.ok()) return trial;
+  Result<GaitMetrics> metrics = ScoreTrace(record->trace, spec.gait.frequency_hz, config.cost);
+  if (!metrics.ok()) return trial;
+  trial.cost = metrics->cost;
+  trial.specific_resistance = SpecificResistance(record->energy_j, record->mass_kg, DistanceTravelled(record->trace));
+  return trial;
+}
+
+std::vector<Trial> RunSession(const server::StudyConfig& config, const std::vector<server::Point>& gaits,
+                              const sim::ModelParams& physical, sim::RealityGapOptions gap, std::uint64_t robot_seed) {
+  gap.seed = robot_seed;
+  sim::RealityGap robot(gap);
+  std::vector<Trial> trials;
+  trials.reserve(gaits.size());
+  for (const server::Point& gait : gaits) trials.push_back(RunTrial(config, gait, physical, &robot));
+  return trials;
+}
+
+std::uint64_t DeriveSeed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index) {
+  server::SplitMix64 mix(seed * 0x9e3779b97f4a7c15ULL ^ (stream << 40) ^ index);
+  mix.Next();
+  return mix.Next();
+}
+
+std::uint64_t OptimizerSeed(std::uint64_t seed, const std::string& method, int epoch) {
+  std::uint64_t name_hash = 0xcbf29ce484222325ULL;  // FNV-1a of the method's name
+  for (unsigned char c : method) name_hash = (name_hash ^ c) * 0x100000001b3ULL;
+  const std::uint64_t per_method = DeriveSeed(seed, kOptimizer, name_hash);
+  return DeriveSeed(per_method, kOptimizer, static_cast<std::uint64_t>(epoch)) >> 11;
+}
+
+std::optional<double> MeanSpecificResistance(const std::vector<Trial>& trials) {
+  double sum = 0.0;
+  int count = 0;
+  for (const Trial& trial : trials)
+    if (trial.specific_resistance) sum += *trial.specific_resistance, ++count;
+  return count == 0 ? std::nullopt : std::optional<double>(sum / count);
+}
+
+nlohmann::ordered_json RealityGapJson(const sim::RealityGapOptions& gap) {
+  return {{"com_shift_m", gap.com_shift_m},
+          {"friction_variation", gap.friction_variation},
+          {"leg_angle_jitter_rad", gap.leg_angle_jitter_rad},
+          {"mocap_noise_m", gap.mocap_noise_m},
+          {"mocap_rate_hz", gap.mocap_rate_hz},
+          {"thermal_capacity_j_per_k", gap.thermal_capacity_j_per_k},
+          {"thermal_resistance_k_per_w", gap.thermal_resistance_k_per_w},
+          {"rest_between_trials_s", gap.rest_between_trials_s},
+          {"torque_derating_per_k", gap.torque_derating_per_k},
+          {"min_torque_fraction", gap.min_torque_fraction}};
+}
+
+void ParallelFor(int count, int jobs, const std::string& label, const std::function<void(int)>& task) {
+  std::atomic<int> next{0}, done{0};
+  std::mutex print;
+  const auto start = std::chrono::steady_clock::now();
+  auto worker = [&] {
+    for (int i = next++; i < count; i = next++) {
+      task(i);
+      const int finished = ++done;
+      if (finished % std::max(1, count / 50) != 0 && finished != count) continue;
+      std::lock_guard<std::mutex> lock(print);
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::fprintf(stderr, "\rcompare: %s %d/%d (%.0f s)", label.c_str(), finished, count, seconds);
+      if (finished == count) std::fprintf(stderr, "\n");
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int j = 0; j < std::max(1, std::min(jobs, count)); ++j) threads.emplace_back(worker);
+  for (std::thread& thread : threads) thread.join();
+}
+
+}  // namespace gaitopt::bench
