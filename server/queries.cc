@@ -114,13 +114,17 @@ json ArmJson(const Posterior& posterior, const ArmGrid& grid, int arm, const std
   for (std::size_t d = 0; d < point.size(); ++d) parameters[posterior.config.space[d].name] = point[d];
   const double mean = posterior.snapshot.at("mean_reward").at(arm).get<double>();
   auto count = counts.find(arm);
-  return {{"arm", arm},
-          {"parameters", parameters},
-          {"mean_reward", mean},
-          {"sd_reward", posterior.snapshot.at("sd_reward").at(arm)},
-          {"ucl_reward", posterior.snapshot.at("ucl_reward").at(arm)},
-          {"mean_cost", -mean},
-          {"observations", count == counts.end() ? 0 : count->second}};
+  json entry = {{"arm", arm},
+                {"parameters", parameters},
+                {"mean_reward", mean},
+                {"sd_reward", posterior.snapshot.at("sd_reward").at(arm)},
+                {"ucl_reward", posterior.snapshot.at("ucl_reward").at(arm)},
+                {"mean_cost", -mean},
+                {"observations", count == counts.end() ? 0 : count->second}};
+  // Snapshots before format 2 have no prior mean per arm.
+  const json& prior_mean = posterior.snapshot.value("prior_mean_reward", json::array());
+  if (prior_mean.is_array() && static_cast<int>(prior_mean.size()) > arm) entry["prior_mean_reward"] = prior_mean.at(arm);
+  return entry;
 }
 
 std::map<int, int> ObservationCounts(const Posterior& posterior) {
@@ -171,6 +175,7 @@ Result<json> PosteriorJson(storage::ServerStore* store, const std::string& name,
               {"arms_total", grid.arms()},
               {"pending", posterior.snapshot.value("pending", json::array())},
               {"hyperparameters", posterior.hyperparameters},
+              {"steps", posterior.snapshot.value("steps", json::array())},
               {"order", "ucl_reward descending"},
               {"arms", arms},
               {"best_mean", ArmJson(posterior, grid, BestMeanArm(posterior), counts)}};

@@ -641,6 +641,20 @@ TEST_F(UclStudyTest, EveryResultStoresASnapshotThatPosteriorAndBestRead) {
   EXPECT_GE(posterior->at("arms")[0].at("ucl_reward").get<double>(), posterior->at("arms")[1].at("ucl_reward").get<double>());
   EXPECT_TRUE(posterior->at("hyperparameters").at("length_scales").contains("sweep_rad"));
   EXPECT_EQ(posterior->at("hyperparameters").at("source"), "prior");
+  // What an outsider needs to rebuild it: both kernels, the map, the prior mean per arm and every step.
+  const json& hyper = posterior->at("hyperparameters");
+  EXPECT_EQ(hyper.at("model"), "affine");
+  EXPECT_TRUE(hyper.at("prior").at("length_scales").contains("duty"));
+  EXPECT_TRUE(hyper.at("map").at("rho").is_number());
+  EXPECT_EQ(hyper.at("map").at("covariance").size(), 2u);
+  EXPECT_TRUE(posterior->at("arms")[0].at("prior_mean_reward").is_number());
+  int asks = 0, tells = 0;
+  for (const json& step : posterior->at("steps")) {
+    asks += step.contains("ask") ? 1 : 0;
+    tells += step.contains("tell") ? 1 : 0;
+  }
+  EXPECT_EQ(asks, 4);   // three told and one pending
+  EXPECT_EQ(tells, 3);
   // The posterior's best mean is the landscape's best gait, which the prior pointed at and a trial ran.
   Result<json> best = AnswerQuery(server.store.get(), "best", R"({"name": "ucl"})");
   ASSERT_TRUE(best.ok()) << best.message();
