@@ -20,7 +20,9 @@
 //   scale:  0.5 * f + 0.5 * range
 //   region: f minus a Gaussian bump (radius 0.15 in u) centred at the interior arm farthest from every
 //           near-optimal arm, deep enough to put a false optimum 0.2 * range below the true one
-// The speed offset is c = max over the grid of f_bias + 10 * noise_sd + 1, so v stays positive.
+// The speed offset c is --speed-offset, by default max over the grid of f_bias + 10 * noise_sd + 1 (so v
+// stays positive). A prior study and the study it seeds must use the same c, or the prior is off by the
+// difference: bo_suite.py passes one c per function to every agent.
 //
 // --print-grid prints the grid, f at every arm (unbiased and biased), c and the function's domain as JSON
 // and exits without joining DDS.
@@ -35,6 +37,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -347,6 +350,7 @@ struct Options {
   double noise_sd = 0.0;
   std::uint64_t seed = 1;
   std::string prior_bias = "none";
+  std::optional<double> speed_offset;
   bool print_grid = false;
 };
 
@@ -365,6 +369,7 @@ int Run(Options options, const gaitopt::wire::ProgramOptions& program) {
     return 2;
   }
   Landscape land = MakeLandscape(*function, *grid, options.prior_bias, options.noise_sd);
+  if (options.speed_offset) land.speed_offset = *options.speed_offset;
   if (options.print_grid) {
     std::cout << GridDocument(*function, *grid, land, options.prior_bias, options.noise_sd).dump() << "\n";
     return 0;
@@ -411,6 +416,8 @@ int main(int argc, char** argv) {
   app.add_option("--seed", options.seed, "noise seed (default 1)");
   app.add_option("--prior-bias", options.prior_bias, "bias transform of f, for filling a prior study (default none)")
       ->check(CLI::IsMember({"none", "shift", "scale", "region"}));
+  app.add_option("--speed-offset", options.speed_offset,
+                 "c in the speed v = c - f - noise, m/s (default: max of f over the grid + 10 noise sd + 1)");
   app.add_option("--agent-id", options.agent.agent_id, "agent id (default sim-<host>-<pid>)");
   app.add_option("--outbox", options.agent.outbox_path, "outbox SQLite file (default <agent-id>.outbox.db)");
   app.add_option("--max-trials", options.agent.max_trials, "stop after this many trials (0 = until the study is complete)")

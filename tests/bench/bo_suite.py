@@ -39,7 +39,8 @@ A prior study is an algorithm-`grid` study over the same parameters and bounds o
 only "algorithm": {"name": "ucl", "seed": s} (its defaults) and, with a prior, "prior": {"study": ...}. One
 function agent (bo_function_agent: the real agent runtime, durable outbox) answers each ucl study: it
 makes a straight planar track at speed v = c - f(arm) - noise, and the study's cost.alpha = 0 makes the
-server's cost -v. The suite reads the completed trials back with `gaitopt --db PATH trials NAME --json`
+server's cost -v. c is one constant per function, the same for the prior studies and the ucl studies (so
+the faithful prior is exactly f, not f plus an offset). The suite reads the completed trials back with `gaitopt --db PATH trials NAME --json`
 and checks that every stored cost equals f + noise - c at its arm (so the path lost nothing).
 
 random (uniform over the grid's arms, with replacement, seeded) and TPE
@@ -306,15 +307,15 @@ def run_ucl(suite, function, condition, epoch, setup, noise_seed):
     if condition != "none":
         study["prior"] = {"study": setup["priors"][condition]}
     started = time.time()
-    trials = suite.run_study(study, function, ["--noise-sd", repr(setup["noise_sd"]), "--seed", str(noise_seed)],
-                             args.budget)
-    table, axes = setup["table"], setup["table"]["space"]
+    trials = suite.run_study(study, function, ["--noise-sd", repr(setup["noise_sd"]), "--seed", str(noise_seed),
+                                               "--speed-offset", repr(setup["speed_offset"])], args.budget)
+    table, axes, offset = setup["table"], setup["table"]["space"], setup["speed_offset"]
     check = NoisyGrid(table["values"], setup["noise_sd"], noise_seed)
     arms = []
     for trial in trials:
         arm = arm_of(axes, trial["parameters"])
-        expected = table["values"][arm] + check.noise(arm) - table["speed_offset"]
-        if abs(trial["cost"] - expected) > 1e-6 * (setup["range"] + abs(table["speed_offset"])):
+        expected = table["values"][arm] + check.noise(arm) - offset
+        if abs(trial["cost"] - expected) > 1e-6 * (setup["range"] + abs(offset)):
             raise AssertionError(f"study {name} trial {trial['seq']}: cost {trial['cost']}, f + noise - c = {expected}")
         arms.append(arm)
     best = json.loads(suite.cli("--json", "best", name, db=True))
@@ -349,19 +350,22 @@ def prepare_function(suite, function, conditions):
     table = suite.grid_table(study_file(f"{function}-grid", steps, {"name": "grid"}), function)
     values = table["values"]
     minimum, maximum = min(values), max(values)
+    noise_sd = noise_fraction * (maximum - minimum)
     setup = {"steps": steps, "prior_steps": prior_steps, "noise_fraction": noise_fraction, "range": maximum - minimum,
-             "minimum": minimum, "maximum": maximum, "noise_sd": noise_fraction * (maximum - minimum), "priors": {}}
-    # The table again with the noise sd, for the speed offset c the agent will use.
-    setup["table"] = suite.grid_table(study_file(f"{function}-grid", steps, {"name": "grid"}), function,
-                                      setup["noise_sd"])
-    for condition in conditions:
-        if condition == "none":
-            continue
-        name = f"{function}-prior-{condition}"
-        prior = study_file(name, prior_steps, {"name": "grid"})
+             "minimum": minimum, "maximum": maximum, "noise_sd": noise_sd, "priors": {}, "table": table}
+    priors = {condition: study_file(f"{function}-prior-{condition}", prior_steps, {"name": "grid"})
+              for condition in conditions if condition != "none"}
+    # One speed offset c for the function's every study: a prior filled with another c would be off by the
+    # difference. c keeps every speed positive: above every (biased) value by 10 noise sd.
+    highest = max([maximum] + [max(suite.grid_table(prior, function, 0.0, PRIOR_BIAS[condition])["biased_values"])
+                               for condition, prior in priors.items()])
+    setup["speed_offset"] = highest + 10.0 * noise_sd + 1.0
+    for condition, prior in priors.items():
+        name = prior["name"]
         arms = math.prod(prior_steps)
         started = time.time()
-        suite.run_study(prior, function, ["--prior-bias", PRIOR_BIAS[condition]], arms)
+        suite.run_study(prior, function, ["--prior-bias", PRIOR_BIAS[condition], "--speed-offset",
+                                          repr(setup["speed_offset"])], arms)
         setup["priors"][condition] = name
         progress(f"{name}: {arms} arms filled in {time.time() - started:.1f} s")
     return setup
@@ -413,7 +417,7 @@ def function_document(function, setup):
             "f_min": setup["minimum"], "f_max": setup["maximum"], "range": setup["range"],
             "argmin_arms": [a for a, v in enumerate(values) if v == setup["minimum"]],
             "noise_fraction": setup["noise_fraction"], "noise_sd": setup["noise_sd"],
-            "speed_offset": table["speed_offset"]}
+            "speed_offset": setup["speed_offset"]}
 
 
 def case_documents(function, setup, runs, baselines, checkpoints, budget):
