@@ -8,6 +8,10 @@
 #include <map>
 #include <sstream>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include "sim-agent/model_file.h"
 #include "tests/bench/bench_trials.h"
 #include "tests/bench/paired_stats.h"
@@ -188,6 +192,24 @@ Result<Json> ReadCache(const std::string& path) {
   return cache.at("entries");
 }
 
+// An exclusive flock(2) on path + ".lock" for its lifetime, so that compare runs started together do not
+// drop each other's entries when both add one. Without the lock file (unwritable directory) it holds
+// nothing and the rename still keeps the cache whole.
+class CacheLock {
+ public:
+  explicit CacheLock(const std::string& path) : fd_(open((path + ".lock").c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644)) {
+    if (fd_ >= 0) flock(fd_, LOCK_EX);
+  }
+  ~CacheLock() {
+    if (fd_ >= 0) close(fd_);  // closing releases the lock
+  }
+  CacheLock(const CacheLock&) = delete;
+  CacheLock& operator=(const CacheLock&) = delete;
+
+ private:
+  int fd_;
+};
+
 }  // namespace
 
 Result<Reference> LoadCachedReference(const std::string& path, const Json& key) {
@@ -200,6 +222,7 @@ Result<Reference> LoadCachedReference(const std::string& path, const Json& key) 
 }
 
 Status StoreCachedReference(const std::string& path, const Json& key, const Reference& reference) {
+  CacheLock lock(path);
   Result<Json> read = ReadCache(path);
   if (!read.ok()) return read.status();
   Json entries = Json::array();

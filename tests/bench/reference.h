@@ -82,7 +82,8 @@ Result<Reference> ReferenceFromJson(const nlohmann::ordered_json& json);
 // not a cache, or holds no entry with that key.
 Result<Reference> LoadCachedReference(const std::string& path, const nlohmann::ordered_json& key);
 // Adds (or replaces) the entry for `key` in the cache file, keeping its other entries; written to a
-// temporary file and renamed, so a reader never sees half a file.
+// temporary file and renamed, so a reader never sees half a file, under a lock on path + ".lock", so two
+// runs adding entries at once keep both.
 Status StoreCachedReference(const std::string& path, const nlohmann::ordered_json& key, const Reference& reference);
 
 }  // namespace gaitopt::bench
