@@ -281,10 +281,10 @@ def run_random(arm_count, budget, seed):
     return [int(a) for a in numpy.random.default_rng(seed).integers(0, arm_count, size=budget)]
 
 
-def run_tpe(steps, budget, noisy):
+def run_tpe(steps, budget, noisy, seed):
     import optuna
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    sampler = optuna.samplers.TPESampler(seed=noisy.tpe_seed)
+    sampler = optuna.samplers.TPESampler(seed=seed)
     study = optuna.create_study(direction="minimize", sampler=sampler)
     distributions = {f"x{d}": optuna.distributions.IntDistribution(0, n - 1) for d, n in enumerate(steps)}
     arms = []
@@ -355,17 +355,23 @@ def prepare_function(suite, function, conditions):
              "minimum": minimum, "maximum": maximum, "noise_sd": noise_sd, "priors": {}, "table": table}
     priors = {condition: study_file(f"{function}-prior-{condition}", prior_steps, {"name": "grid"})
               for condition in conditions if condition != "none"}
+    prior_tables = {condition: suite.grid_table(prior, function, 0.0, PRIOR_BIAS[condition])
+                    for condition, prior in priors.items()}
     # One speed offset c for the function's every study: a prior filled with another c would be off by the
     # difference. c keeps every speed positive: above every (biased) value by 10 noise sd.
-    highest = max([maximum] + [max(suite.grid_table(prior, function, 0.0, PRIOR_BIAS[condition])["biased_values"])
-                               for condition, prior in priors.items()])
-    setup["speed_offset"] = highest + 10.0 * noise_sd + 1.0
+    highest = max([maximum] + [max(t["biased_values"]) for t in prior_tables.values()])
+    offset = setup["speed_offset"] = highest + 10.0 * noise_sd + 1.0
     for condition, prior in priors.items():
         name = prior["name"]
         arms = math.prod(prior_steps)
         started = time.time()
-        suite.run_study(prior, function, ["--prior-bias", PRIOR_BIAS[condition], "--speed-offset",
-                                          repr(setup["speed_offset"])], arms)
+        trials = suite.run_study(prior, function, ["--prior-bias", PRIOR_BIAS[condition], "--speed-offset", repr(offset)],
+                                 arms)
+        table = prior_tables[condition]
+        for trial in trials:
+            expected = table["biased_values"][arm_of(table["space"], trial["parameters"])] - offset
+            if abs(trial["cost"] - expected) > 1e-6 * (setup["range"] + abs(offset)):
+                raise AssertionError(f"prior {name} trial {trial['seq']}: cost {trial['cost']}, f_bias - c = {expected}")
         setup["priors"][condition] = name
         progress(f"{name}: {arms} arms filled in {time.time() - started:.1f} s")
     return setup
@@ -381,10 +387,10 @@ def run_function(suite, function, conditions):
     for epoch in range(1, args.epochs + 1):
         noise_seed = derive_seed(args.seed, "noise", function, epoch)
         random_seed = derive_seed(args.seed, "random", function, epoch)
+        tpe_seed = derive_seed(args.seed, "tpe", function, epoch)
         noisy = NoisyGrid(values, setup["noise_sd"], noise_seed)
-        noisy.tpe_seed = derive_seed(args.seed, "tpe", function, epoch)
         baselines["random"].append({"seed": random_seed, "arms": run_random(arm_count, args.budget, random_seed)})
-        baselines["tpe"].append({"seed": noisy.tpe_seed, "arms": run_tpe(setup["steps"], args.budget, noisy)})
+        baselines["tpe"].append({"seed": tpe_seed, "arms": run_tpe(setup["steps"], args.budget, noisy, tpe_seed)})
         for condition in conditions:
             run = run_ucl(suite, function, condition, epoch, setup, noise_seed)
             run["noise_seed"] = noise_seed
