@@ -10,8 +10,11 @@ Commands (from the repository's root, after deploy/setup):
     /usr/bin/python3 tests/bench/bo_suite.py --bindir build/release --srcdir . --quick   # smoke run, < 1 min
     ctest --test-dir build/release -R bench.bo_suite_quick                             # the same, as ctest runs it
 
-The Markdown table goes to stdout, progress to stderr, the JSON document to --json. Everything in the
-output except "elapsed_s" is a deterministic function of --seed, --epochs, --budget and the functions.
+A full run (5 functions x 5 prior conditions x 10 epochs: 250 ucl studies and 20 prior studies, about 10 000
+trials through the server) takes about 9 minutes on two cores, --epochs 5 about 4.5 minutes, --quick about
+20 s. The Markdown table goes to stdout, progress to stderr, the JSON document to --json. Everything in the
+output except "elapsed_s" and "command" is a deterministic function of --seed, --epochs, --budget, the
+functions and the server's binary.
 
 What it runs. Each function is mapped affinely from the searched gait parameters' [lower, upper] onto the
 function's domain (axis d of the study's space to coordinate d of the function) and evaluated on the
