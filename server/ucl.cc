@@ -104,7 +104,7 @@ Status UclOptimizer::BuildPrior(const PriorData& prior) {
   // The prior fit depends on the prior's data only, not on the study's seed: a fixed seed for its starts.
   gp::FitOptions options;
   options.bounds = UclBounds(grid_, kUclNoiseFloor);
-  options.prior = gp::HyperPrior::Default(grid_.dims());
+  options.prior = gp::HyperPrior::LowDimensional(grid_.dims());
   options.starts_at = {ModeOf(*options.prior), hyper_};
   options.random_starts = config_.ucl.fit_starts - 1;
   options.seed = kPriorFitSeed;
@@ -116,7 +116,10 @@ Status UclOptimizer::BuildPrior(const PriorData& prior) {
   prior_hyper_ = *fitted;
   reward_mean_ = summary.reward_mean;
   reward_sd_ = summary.reward_sd;
-  hyper_.length_scales = fitted->length_scales;
+  // The discrepancy has a shape of its own: a simulator smooth on its grid says nothing of how smooth the
+  // robot's departures from it are (a coarse prior grid fits long length scales that would stop the
+  // search from looking between its arms). The plain prior takes the simulation's kernel, as the paper does.
+  if (!Affine()) hyper_.length_scales = fitted->length_scales;
   hyper_.signal_variance = Affine() ? kUclDiscrepancyVariance : fitted->signal_variance;
   hyper_.noise_variance = kUclRobotNoiseVariance;  // the robot's own, never the simulation's
   hyper_source_ = "prior";
@@ -290,8 +293,8 @@ bool UclOptimizer::Refit() {
   noise_floor_ = NoiseFloor(values, config_.noise_sd, reward_sd_);
   gp::FitOptions options;
   options.bounds = UclBounds(grid_, noise_floor_);
-  options.prior = prior_hyper_ ? gp::HyperPrior::CentredOn(prior_hyper_->length_scales)
-                               : gp::HyperPrior::Default(grid_.dims());
+  options.prior = prior_hyper_ && !Affine() ? gp::HyperPrior::CentredOn(prior_hyper_->length_scales)
+                                            : gp::HyperPrior::LowDimensional(grid_.dims());
   if (prior_hyper_)
     options.prior->log_signal_variance_mean =
         std::log(Affine() ? kUclDiscrepancyVariance : prior_hyper_->signal_variance);

@@ -9,9 +9,9 @@
 //    its posterior mean over the grid, conditioned on every summarised arm, is m_sim.
 //    - prior_model "affine" (the default): the robot is rho * m_sim + b + delta + noise (Kennedy and
 //      O'Hagan's autoregressive prior), (rho, b) ~ N((1, 0), diag(kUclRhoSd^2, kUclOffsetSd^2)) integrated
-//      out exactly (GridPosterior's basis), delta a Matern GP whose length-scale prior is centred on the
-//      prior fit's; a faithful simulator then guides the search from trial 1 and a shifted, scaled or
-//      partly wrong one is overruled by the robot's data.
+//      out exactly (GridPosterior's basis), delta a Matern GP with a kernel of its own (the simulation's
+//      smoothness says nothing of the discrepancy's); a faithful simulator then guides the search from
+//      trial 1 and a shifted, scaled or partly wrong one is overruled by the robot's data.
 //    - prior_model "plain" (the paper's): prior mean m_sim, the prior fit's kernel, the robot's own noise.
 //  - Without a prior: zero prior mean; reward_mean and reward_sd are the mean and sample sd of the
 //    rewards so far (1 while fewer than two differ), and the posterior is rebuilt as they change. The first

@@ -70,8 +70,9 @@ std::vector<Eigen::Index> PriorFitSubset(const ArmGrid& grid, const std::vector<
                                          int limit = kUclPriorFitArms);
 
 // How the hyper-parameters of the study's GP are fitted (DESIGN §6, "Gaussian process").
-//  - MAP: log l_i ~ N(mu_i, 3), mu_i the dimension-scaled default, or the prior fit's log l_i for a study
-//    with a prior; log sf2 ~ N(log sf2_0, 1); log sigma_n^2 ~ N(-4, 1) (hyper_prior.h).
+//  - MAP (hyper_prior.h): log l_i ~ HyperPrior::LowDimensional (centred on the simulation fit's log l_i for
+//    the plain prior's kernel); log sf2 ~ N(log sf2_0, 1) with sf2_0 = 1 (no prior), kUclDiscrepancyVariance
+//    (affine: the discrepancy's) or the simulation fit's (plain); log sigma_n^2 ~ N(-4, 1).
 //  - Bounds: each l_i in [half the finest grid spacing, kUclMaxLengthScale]; sigma_n^2 at least the floor.
 //  - No refit below UclMinimumFitObservations(d) observations.
 inline constexpr double kUclMaxLengthScale = 2.0;    // twice the box: longer would call a parameter irrelevant
@@ -80,7 +81,7 @@ inline constexpr double kUclRobotNoiseVariance = 0.1;  // standardised noise bef
 inline constexpr double kUclLengthScale = 0.3;       // no prior: the length scales before the first fit
 inline constexpr double kUclDiscrepancyVariance = 0.25;  // affine prior: the discrepancy's sf2 before a fit
 inline constexpr double kUclRhoSd = 1.0;             // affine prior: sd of rho around 1
-inline constexpr double kUclOffsetSd = 1.0;          // affine prior: sd of b around 0 (standardised units)
+inline constexpr double kUclOffsetSd = 3.0;          // affine prior: sd of b around 0 (standardised units)
 
 int UclMinimumFitObservations(int dims);
 gp::HyperBounds UclBounds(const ArmGrid& grid, double noise_floor);

@@ -24,6 +24,16 @@ HyperPrior HyperPrior::Default(int dims) {
   return prior;
 }
 
+HyperPrior HyperPrior::LowDimensional(int dims) {
+  // E[log l] = digamma(3) - log 6 and sd[log l] = sqrt(trigamma(3)) for l ~ Gamma(3, rate 6).
+  constexpr double kDigamma3 = 0.92278433509846713939;
+  constexpr double kTrigamma3 = 0.39493406684822643647;
+  HyperPrior prior;
+  prior.log_length_scale_mean = Eigen::VectorXd::Constant(dims, kDigamma3 - std::log(6.0));
+  prior.log_length_scale_sd = std::sqrt(kTrigamma3);
+  return prior;
+}
+
 HyperPrior HyperPrior::CentredOn(const Eigen::VectorXd& length_scales) {
   HyperPrior prior = Default(static_cast<int>(length_scales.size()));
   prior.log_length_scale_mean = length_scales.array().log().matrix();

@@ -32,6 +32,12 @@ struct HyperPrior {
 
   // The default prior for `dims` parameters (above).
   static HyperPrior Default(int dims);
+  // For the few parameters of a gait grid (2-6), whose ranges a lab chooses so that the cost varies across
+  // them: log l_i ~ N(-0.869, 0.628^2), the log-normal with the log-moments of Gamma(3, rate 6) (mean 0.5,
+  // mode 1/3), BoTorch's length-scale prior before 0.12. The dimension-scaled Default puts the median l at
+  // 5.8-9 box widths for d = 2-6, which on our grids fits smooth bowls that never explore (measured in
+  // tests/bench/bo_suite, docs/RESULTS.md).
+  static HyperPrior LowDimensional(int dims);
   // The default prior with every mu_i = log(length_scales_i): a fit centred on another fit's shape.
   static HyperPrior CentredOn(const Eigen::VectorXd& length_scales);
 

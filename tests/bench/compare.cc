@@ -201,9 +201,10 @@ void BuildAndRunEpoch(const StudyConfig& method_config, const gaitopt::server::P
     epoch->error = made.message();
     return;
   }
-  if (auto* ucl = dynamic_cast<const gaitopt::server::UclOptimizer*>(made->get()))
-    epoch->hyperparameters_json = ucl->HyperparametersJson();
+  const auto* ucl = dynamic_cast<const gaitopt::server::UclOptimizer*>(made->get());
+  if (ucl != nullptr) epoch->hyperparameters_json = ucl->HyperparametersJson();
   RunEpoch(config, **made, physical, settings, epoch);
+  if (ucl != nullptr) epoch->end_hyperparameters_json = ucl->HyperparametersJson();
 }
 
 // The prior: every arm of the grid once on the crude model. Sets *arms (the grid in the grid

@@ -51,6 +51,8 @@ Json EpochJson(const server::StudyConfig& config, const Epoch& epoch) {
               {"failures", epoch.failures},
               {"stopped_early", epoch.stopped_early}};
   if (!epoch.hyperparameters_json.empty()) out["ucl_hyperparameters"] = Json::parse(epoch.hyperparameters_json);
+  if (!epoch.end_hyperparameters_json.empty())
+    out["ucl_hyperparameters_end"] = Json::parse(epoch.end_hyperparameters_json);
   out["trials"] = TrialsJson(config, epoch.log);
   return out;
 }

@@ -28,7 +28,8 @@ struct Epoch {
   bool stopped_early = false;  // the optimiser stopped proposing before the epoch's end
   std::string error;
   double build_seconds = 0.0;       // making the optimiser (for ucl: fitting its prior)
-  std::string hyperparameters_json;  // ucl only: its prior fit, as UclOptimizer::HyperparametersJson
+  std::string hyperparameters_json;      // ucl only: its model when built, as UclOptimizer::HyperparametersJson
+  std::string end_hyperparameters_json;  // ucl only: its model after the epoch's last trial
   std::vector<double> cumulative;   // regret after each completed trial
   std::optional<int> convergence_trial;  // first trial of the first run of proposals of one gait
 };

@@ -387,7 +387,7 @@ TEST(UclPrior, ThePriorMeanIsThePriorFitsPosteriorMeanItsLengthScalesCarryOverAn
   // better point is found by a fit from many more starts.
   gp::FitOptions options;
   options.bounds = UclBounds(grid, kUclNoiseFloor);
-  options.prior = gp::HyperPrior::Default(2);
+  options.prior = gp::HyperPrior::LowDimensional(2);
   options.random_starts = 30;
   options.seed = 99;
   Result<gp::MaternHyper> many = gp::FitHyperparameters(x, y, multipliers, options);
@@ -396,9 +396,18 @@ TEST(UclPrior, ThePriorMeanIsThePriorFitsPosteriorMeanItsLengthScalesCarryOverAn
     return gp::LogMarginalPosterior(x, y, multipliers, hyper, *options.prior)->value;
   };
   EXPECT_GE(objective(fitted), objective(*many) - 1e-6);
-  EXPECT_EQ(ucl->posterior().hyper().length_scales, fitted.length_scales);
-  EXPECT_EQ(ucl->posterior().hyper().noise_variance, kUclRobotNoiseVariance);  // the robot's own noise
-  EXPECT_EQ(ucl->posterior().hyper().signal_variance, kUclDiscrepancyVariance);  // affine: delta's
+  // Affine: the discrepancy's own kernel; the robot's own noise, never the simulation's.
+  EXPECT_EQ(ucl->posterior().hyper().length_scales, Eigen::VectorXd::Constant(2, kUclLengthScale));
+  EXPECT_EQ(ucl->posterior().hyper().noise_variance, kUclRobotNoiseVariance);
+  EXPECT_EQ(ucl->posterior().hyper().signal_variance, kUclDiscrepancyVariance);
+  // Plain (the paper's): the simulation's kernel, still with the robot's noise.
+  json plain_study = UclStudy("ucl", "sim");
+  plain_study["algorithm"]["prior_model"] = "plain";
+  std::unique_ptr<UclOptimizer> plain = MustCreate(MustParse(plain_study), prior);
+  ASSERT_TRUE(plain);
+  EXPECT_EQ(plain->posterior().hyper().length_scales, fitted.length_scales);
+  EXPECT_EQ(plain->posterior().hyper().signal_variance, fitted.signal_variance);
+  EXPECT_EQ(plain->posterior().hyper().noise_variance, kUclRobotNoiseVariance);
   Result<gp::Prediction> reference = gp::Predict(x, y, multipliers, fitted, rows);
   ASSERT_TRUE(reference.ok());
   for (int arm = 0; arm < grid.arms(); ++arm)
