@@ -80,7 +80,7 @@ inline constexpr double kUclNoiseFloor = 1e-4;       // standardised units (BoTo
 inline constexpr double kUclRobotNoiseVariance = 0.1;  // standardised noise before the first fit
 inline constexpr double kUclLengthScale = 0.3;       // no prior: the length scales before the first fit
 inline constexpr double kUclDiscrepancyVariance = 0.25;  // affine prior: the discrepancy's sf2 before a fit
-inline constexpr double kUclRhoSd = 1.0;             // affine prior: sd of rho around 1
+inline constexpr double kUclRhoSd = 0.5;             // affine prior: sd of rho around 1
 inline constexpr double kUclOffsetSd = 3.0;          // affine prior: sd of b around 0 (standardised units)
 
 int UclMinimumFitObservations(int dims);
