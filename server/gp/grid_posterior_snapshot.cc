@@ -33,7 +33,10 @@ constexpr std::uint32_t kByteOrderMarker = 0x01020304;
 class Writer {
  public:
   explicit Writer(std::size_t reserve) { bytes_.reserve(reserve); }
-  void Raw(const void* data, std::size_t size) { bytes_.append(static_cast<const char*>(data), size); }
+  // An empty Eigen matrix (a posterior without a basis) has a null data pointer: nothing to copy.
+  void Raw(const void* data, std::size_t size) {
+    if (size > 0) bytes_.append(static_cast<const char*>(data), size);
+  }
   template <typename Scalar>
   void Put(Scalar value) { Raw(&value, sizeof value); }
   void Doubles(const double* data, Eigen::Index count) { Raw(data, static_cast<std::size_t>(count) * sizeof(double)); }
@@ -49,7 +52,7 @@ class Reader {
   explicit Reader(std::string_view bytes) : bytes_(bytes) {}
   bool Raw(void* data, std::size_t size) {
     if (size > bytes_.size()) return ok_ = false;
-    std::memcpy(data, bytes_.data(), size);
+    if (size > 0) std::memcpy(data, bytes_.data(), size);
     bytes_.remove_prefix(size);
     return true;
   }
