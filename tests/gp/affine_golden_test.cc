@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "server/gp/gp_regression.h"
+#include "tests/gp/golden_json.h"
 #include "server/gp/grid_posterior.h"
 #include "server/gp/hyper_prior.h"
 
@@ -22,25 +23,12 @@ namespace {
 using nlohmann::json;
 
 const json& Golden() {
-  static const json golden = [] {
-    std::ifstream in(std::string(GAITOPT_GOLDEN_DIR) + "/affine_golden.json");
-    return in ? json::parse(in, nullptr, /*allow_exceptions=*/false) : json();
-  }();
+  static const json golden = testing::LoadGolden("affine_golden.json");
   return golden;
 }
 
-Eigen::VectorXd Vector(const json& values) {
-  Eigen::VectorXd vector(static_cast<Eigen::Index>(values.size()));
-  for (std::size_t i = 0; i < values.size(); ++i) vector(static_cast<Eigen::Index>(i)) = values[i].get<double>();
-  return vector;
-}
-
-Eigen::MatrixXd Matrix(const json& rows) {
-  if (rows.empty()) return Eigen::MatrixXd();
-  Eigen::MatrixXd matrix(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(rows.at(0).size()));
-  for (std::size_t i = 0; i < rows.size(); ++i) matrix.row(static_cast<Eigen::Index>(i)) = Vector(rows[i]).transpose();
-  return matrix;
-}
+using testing::Matrix;
+using testing::Vector;
 
 TEST(AffineGolden, GridPosteriorWithTheRankTwoBasisMatchesTheExplicitBasisFormulas) {
   ASSERT_FALSE(Golden().is_null()) << "affine_golden.json missing or unreadable";

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "server/gp/gp_regression.h"
+#include "tests/gp/golden_json.h"
 #include "server/gp/grid_posterior.h"
 
 namespace gaitopt::gp {
@@ -25,25 +26,12 @@ constexpr double kLikelihoodTolerance = 1e-9;  // relative to max(1, |lml|)
 constexpr double kGradientTolerance = 1e-8;    // relative to max(1, |gradient|)
 
 const json& Golden() {
-  static const json golden = [] {
-    std::ifstream in(std::string(GAITOPT_GOLDEN_DIR) + "/gp_golden.json");
-    return in ? json::parse(in, nullptr, /*allow_exceptions=*/false) : json();
-  }();
+  static const json golden = testing::LoadGolden("gp_golden.json");
   return golden;
 }
 
-Eigen::VectorXd Vector(const json& values) {
-  Eigen::VectorXd vector(static_cast<Eigen::Index>(values.size()));
-  for (std::size_t i = 0; i < values.size(); ++i) vector(static_cast<Eigen::Index>(i)) = values[i].get<double>();
-  return vector;
-}
-
-Eigen::MatrixXd Matrix(const json& rows) {
-  const auto cols = static_cast<Eigen::Index>(rows.at(0).size());
-  Eigen::MatrixXd matrix(static_cast<Eigen::Index>(rows.size()), cols);
-  for (std::size_t i = 0; i < rows.size(); ++i) matrix.row(static_cast<Eigen::Index>(i)) = Vector(rows[i]).transpose();
-  return matrix;
-}
+using testing::Matrix;
+using testing::Vector;
 
 MaternHyper Hyper(const json& entry, double noise_variance) {
   MaternHyper hyper;
