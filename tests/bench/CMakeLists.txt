@@ -55,3 +55,8 @@ add_test(NAME bench.bo_suite_quick
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bo_suite.py --quick --bindir ${PROJECT_BINARY_DIR}
                  --srcdir ${PROJECT_SOURCE_DIR} --domain 130 --json ${CMAKE_CURRENT_BINARY_DIR}/bo_suite_quick.json)
 set_tests_properties(bench.bo_suite_quick PROPERTIES TIMEOUT 180 LABELS integration)
+
+# How long ucl's default model (MAP refit and rebuild after every result) holds the loop, against a
+# scikit-learn refit on the same data.
+add_executable(ucl_bench ucl_bench.cc)
+target_link_libraries(ucl_bench PRIVATE gaitopt_server_core CLI11::CLI11 nlohmann_json::nlohmann_json)
