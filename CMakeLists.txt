@@ -1,4 +1,4 @@
-# gaitopt: gait optimisation for RHex-style robots (see ../shared/DESIGN.md).
+# gaitopt: gait optimisation for RHex-style robots (README.md describes the parts).
 # The top level only finds packages, sets options and adds the folders; each folder declares its own targets.
 cmake_minimum_required(VERSION 3.25)
 project(gaitopt VERSION 0.1.0 LANGUAGES C CXX)

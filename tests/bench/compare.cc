@@ -1,5 +1,5 @@
 // compare: the paper's comparison (§VI, Table II and Fig. 4) on our simulated QRHex, in-process without
-// DDS, made a paired comparison with a reference no method ran (../shared/reference/robust-bo.md §4).
+// DDS, made a paired comparison with a reference no method ran (docs/RESULTS.md, "compare: the set-up").
 // The optimisers run through the same ask/tell interface (MakeOptimizer) the server uses.
 //
 //  1. Prior: every arm of the study's grid once on the uncalibrated crude model (the compiled defaults,

@@ -1,5 +1,5 @@
 // The regret reference of the comparison (tests/bench/compare): the physical robot's best grid-arm mean
-// cost, estimated from fresh replications that no method ran (../shared/reference/robust-bo.md §4).
+// cost, estimated from fresh replications that no method ran (docs/RESULTS.md, "compare: the set-up").
 //
 //  1. Screening: every arm of the study's grid is run screen_trials times.
 //  2. Re-measurement: the `best` arms with the lowest screening means are run remeasure_trials more times.
