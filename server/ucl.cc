@@ -124,26 +124,18 @@ Status UclOptimizer::BuildPrior(const PriorData& prior) {
   hyper_.noise_variance = kUclRobotNoiseVariance;  // the robot's own, never the simulation's
   hyper_source_ = "prior";
   prior_ = std::move(summary);
+  if (Affine()) {
+    basis_.resize(grid_.arms(), 2);
+    basis_.col(0) = kUclRhoSd * sim_mean_;
+    basis_.col(1).setConstant(kUclOffsetSd);
+  }
   return Status::Ok();
 }
 
 bool UclOptimizer::Affine() const { return prior_hyper_.has_value() && config_.ucl.prior_model == "affine"; }
 
-Eigen::MatrixXd UclOptimizer::AffineBasis(const std::vector<int>& arms) const {
-  if (!Affine()) return Eigen::MatrixXd();
-  Eigen::MatrixXd basis(static_cast<Eigen::Index>(arms.size()), 2);
-  for (std::size_t i = 0; i < arms.size(); ++i)
-    basis.row(static_cast<Eigen::Index>(i)) << kUclRhoSd * sim_mean_(arms[i]), kUclOffsetSd;
-  return basis;
-}
-
 Status UclOptimizer::RebuildPosterior() {
-  std::vector<int> every_arm;
-  if (Affine()) {
-    every_arm.resize(static_cast<std::size_t>(grid_.arms()));
-    for (int arm = 0; arm < grid_.arms(); ++arm) every_arm[static_cast<std::size_t>(arm)] = arm;
-  }
-  Result<gp::GridPosterior> fresh = gp::GridPosterior::Create(rows_, hyper_, sim_mean_, AffineBasis(every_arm));
+  Result<gp::GridPosterior> fresh = gp::GridPosterior::Create(rows_, hyper_, sim_mean_, basis_);
   if (!fresh.ok()) return fresh.status();
   fresh->Reserve(config_.budget + 8);
   const std::vector<gp::Observation> batch = StandardisedObservations();
@@ -298,7 +290,7 @@ bool UclOptimizer::Refit() {
   if (prior_hyper_)
     options.prior->log_signal_variance_mean =
         std::log(Affine() ? kUclDiscrepancyVariance : prior_hyper_->signal_variance);
-  options.basis = AffineBasis(arms);
+  if (basis_.cols() > 0) options.basis = basis_(arms, Eigen::all);
   options.starts_at = {hyper_, ModeOf(*options.prior)};
   options.random_starts = config_.ucl.fit_starts - 1;
   options.seed = config_.seed + static_cast<std::uint64_t>(n);

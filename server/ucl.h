@@ -122,8 +122,6 @@ class UclOptimizer : public Optimizer {
   int ChooseByIndex();
   nlohmann::json KernelJson(const gp::MaternHyper& hyper) const;
   bool Affine() const;
-  // The affine prior's basis rows [kUclRhoSd m_sim(arm), kUclOffsetSd] of `arms`; empty unless Affine().
-  Eigen::MatrixXd AffineBasis(const std::vector<int>& arms) const;
   std::vector<gp::Observation> StandardisedObservations() const;
   void ReleasePending(int arm);
 
@@ -134,6 +132,7 @@ class UclOptimizer : public Optimizer {
   std::optional<PriorSummary> prior_;
   std::optional<gp::MaternHyper> prior_hyper_;  // the prior fit's kernel
   Eigen::VectorXd sim_mean_;             // m_sim over the grid (zeros without a prior)
+  Eigen::MatrixXd basis_;                // affine only: M x 2, rows [kUclRhoSd m_sim(arm), kUclOffsetSd]
   gp::MaternHyper hyper_;                // the study GP's kernel (delta's for affine)
   std::string hyper_source_;
   int fits_ = 0;
