@@ -60,7 +60,8 @@ struct PriorObservation {
 using PriorData = std::vector<PriorObservation>;
 
 // The optimiser a study's algorithm names, given its prior study's completed trials (empty without a
-// prior). Fails for algorithms this build does not have, or when the algorithm needs a prior it lacks.
+// prior). Fails when the config is not Valid, for algorithms this build does not have, or when the
+// algorithm needs a prior it lacks.
 Result<std::unique_ptr<Optimizer>> MakeOptimizer(const StudyConfig& config, const PriorData& prior = {});
 
 // Ok when lower and upper have the same number (>= 1) of finite bounds with lower < upper in each; else

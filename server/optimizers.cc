@@ -103,6 +103,8 @@ Status ValidateBox(const std::vector<double>& lower, const std::vector<double>& 
 }
 
 Result<std::unique_ptr<Optimizer>> MakeOptimizer(const StudyConfig& config, const PriorData& prior) {
+  // Configs built in code (benchmarks, a changed seed) pass the same checks as a study file.
+  if (std::string why; !config.Valid(&why)) return Status::InvalidArgument("study: " + why);
   if (config.algorithm == "random") return std::unique_ptr<Optimizer>(new RandomOptimizer(config));
   if (config.algorithm == "grid") return std::unique_ptr<Optimizer>(new GridOptimizer(config));
   if (config.algorithm == "nelder-mead") return MakeNelderMead(config, prior);

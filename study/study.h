@@ -113,8 +113,9 @@ struct StudyConfig {
   // The gait a point of the space stands for (point values in space order).
   BuehlerGait GaitAt(const std::vector<double>& point) const;
   std::vector<std::string> ParameterNames() const;
-  // True when the config holds to every rule ParseStudy applies; else false with *why naming the field
-  // by its study-file path, exactly as ParseStudy would. For configs built in code (benchmarks, tests).
+  // True when every value is in its range and the settings agree with each other; else false with *why
+  // naming the first bad field by its study-file path and the allowed range, as ParseStudy reports it.
+  // Configs read from a file and configs built in code (benchmarks, tests) go through this one check.
   bool Valid(std::string* why) const;
 };
 
@@ -125,7 +126,10 @@ std::optional<std::size_t> FirstAffinelyDependentVertex(const std::vector<Point>
                                                          const std::vector<double>& lower,
                                                          const std::vector<double>& upper);
 
-// Parses and validates a study file. The returned config has every default filled in.
+// Reads a study file without checking any value's range: JSON types, required and unknown keys, and the
+// defaults filled in (some depend on other fields, e.g. a grid's budget is its sweep).
+Result<StudyConfig> ReadStudy(const std::string& json_text);
+// ReadStudy, then Valid: what every program uses to accept a study file.
 Result<StudyConfig> ParseStudy(const std::string& json_text);
 // The normalised JSON of a config (every key present), as stored in the database. ParseStudy of it
 // gives back the same config.

@@ -277,7 +277,7 @@ TEST(MakeAnnealing, RefusesAScheduleThatNeverRuns) {
   config.annealing.t_min = 2.0;
   Result<std::unique_ptr<Optimizer>> optimizer = MakeOptimizer(config, {});
   ASSERT_FALSE(optimizer.ok());
-  EXPECT_NE(optimizer.message().find("t_min: must be in (0, t0 = 1), got 2"), std::string::npos)
+  EXPECT_NE(optimizer.message().find("study: algorithm.t_min: must be in (0, 1), got 2"), std::string::npos)
       << optimizer.message();
 }
 

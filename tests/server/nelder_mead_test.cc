@@ -410,7 +410,7 @@ TEST(MakeNelderMead, PrefersTheStudyFilesSimplexOverThePrior) {
 TEST(MakeNelderMead, RefusesAStudyWithNeitherSimplexNorPrior) {
   Result<std::unique_ptr<Optimizer>> optimizer = MakeOptimizer(NelderMeadStudy(), {});
   ASSERT_FALSE(optimizer.ok());
-  EXPECT_NE(optimizer.message().find("needs algorithm.initial_simplex or a prior study"), std::string::npos)
+  EXPECT_NE(optimizer.message().find("algorithm.initial_simplex: is required when the study has no prior"), std::string::npos)
       << optimizer.message();
 }
 

@@ -90,6 +90,15 @@ TEST(MakeOptimizer, RefusesAnAlgorithmThisBuildLacks) {
   EXPECT_NE(optimizer.message().find("'cma-es'"), std::string::npos) << optimizer.message();
 }
 
+// A config built in code is checked like a study file before any optimiser sees it.
+TEST(MakeOptimizer, RefusesAConfigThatIsNotValid) {
+  StudyConfig config = RandomStudy(1);
+  config.space[0].steps = 1;
+  Result<std::unique_ptr<Optimizer>> optimizer = MakeOptimizer(config);
+  ASSERT_FALSE(optimizer.ok());
+  EXPECT_EQ(optimizer.message(), "study: space[0].steps: must be in [2, 1000], got 1");
+}
+
 TEST(RandomOptimizer, SameSeedGivesTheSamePoints) {
   std::unique_ptr<Optimizer> first = Make(RandomStudy(7));
   std::unique_ptr<Optimizer> second = Make(RandomStudy(7));
@@ -172,8 +181,10 @@ TEST(GridOptimizer, EndValuesAreExactlyLowerAndUpper) {
                                               Range("frequency_hz", 0.1, 0.7, 29)};
   for (const ParameterRange& range : ranges) {
     StudyConfig config;
+    config.name = "grid";
     config.algorithm = "grid";
     config.space = {range};
+    config.cost.window_hz = 0.05;  // below the lowest frequency a range above proposes
     config.budget = range.steps;
     std::unique_ptr<Optimizer> optimizer = Make(config);
     std::vector<double> values;

@@ -363,5 +363,57 @@ TEST(StudyConfig, GridSizeIsTheProductOfSteps) {
   EXPECT_EQ(MustParse(GridStudy()).GridSize(), 3 * 2);
 }
 
+// Reading checks types and keys only; the ranges are Valid's, which says what ParseStudy says.
+TEST(ReadStudy, ReadsOutOfRangeValuesThatValidThenRefuses) {
+  const json study = With(ExampleStudy(), [](json& s) { s["budget"] = 0; s["cost"]["alpha"] = 2; });
+  Result<StudyConfig> read = ReadStudy(study.dump());
+  ASSERT_TRUE(read.ok()) << read.message();
+  EXPECT_EQ(read->budget, 0);
+  EXPECT_EQ(read->cost.alpha, 2.0);
+  std::string why;
+  EXPECT_FALSE(read->Valid(&why));
+  EXPECT_EQ("study file: " + why, ParseStudy(study.dump()).message());
+}
+
+TEST(ReadStudy, RefusesWrongTypesAndIntegersAnIntCannotHold) {
+  EXPECT_EQ(ReadStudy(With(ExampleStudy(), [](json& s) { s["budget"] = "20"; }).dump()).message(),
+            "study file: budget: must be an integer");
+  EXPECT_EQ(ReadStudy(With(ExampleStudy(), [](json& s) { s["budget"] = 4294967316LL; }).dump()).message(),
+            "study file: budget: must be a 32-bit integer, got 4294967316");
+  EXPECT_EQ(ReadStudy(With(ExampleStudy(), [](json& s) { s["space"][0]["steps"] = -4294967296LL; }).dump()).message(),
+            "study file: space[0].steps: must be a 32-bit integer, got -4294967296");
+}
+
+// A config built in code gets the message a study file with the same values would get.
+TEST(StudyConfigValid, RefusesABuiltConfigWithTheStudyFilePath) {
+  StudyConfig config = MustParse(ExampleStudy());
+  std::string why;
+  EXPECT_TRUE(config.Valid(&why)) << why;
+  config.space[1].upper = 7.0;
+  EXPECT_FALSE(config.Valid(&why));
+  EXPECT_EQ(why, "space[1].upper: must be in [0, 6.28319), got 7");
+  config = MustParse(ExampleStudy());
+  config.trial.sample_rate_hz = 0.5;
+  EXPECT_FALSE(config.Valid(&why));
+  EXPECT_EQ(why, "trial.sample_rate_hz: must be in [1, 2000], got 0.5");
+  config = MustParse(ExampleStudy());
+  config.gait.frequency_hz = 0.8;  // below the 1 Hz cost window
+  EXPECT_FALSE(config.Valid(&why));
+  EXPECT_EQ(why, "cost.window_hz: must be in (0, 0.8), got 1");
+}
+
+// Fields a file never spells but a built config can get wrong.
+TEST(StudyConfigValid, RefusesACostSettleTimeOtherThanTheTrials) {
+  StudyConfig config = MustParse(ExampleStudy());
+  config.cost.settle_s = 3.0;
+  std::string why;
+  EXPECT_FALSE(config.Valid(&why));
+  EXPECT_EQ(why, "cost.settle_s: must equal trial.settle_s (2), got 3");
+  config = MustParse(ExampleStudy());
+  config.algorithm = "bayes";
+  EXPECT_FALSE(config.Valid(&why));
+  EXPECT_EQ(why, "algorithm.name: must be one of random, grid, nelder-mead, annealing, ucl; got 'bayes'");
+}
+
 }  // namespace
 }  // namespace gaitopt::server
