@@ -1,6 +1,8 @@
 #include "idl/control_client.h"
 #include "gait/json_text.h"
 
+#include <limits>
+
 #include <unistd.h>
 
 #include <thread>
@@ -43,7 +45,8 @@ Result<nlohmann::json> ControlClient::Ask(const std::string& verb, const nlohman
       if (!reply.valid_data || reply.msg.client_id != client_id_ || reply.msg.request_id != request.request_id)
         continue;
       if (!reply.msg.ok) return Status::WithCode(StatusCodeFromName(reply.msg.error_code), reply.msg.error);
-      Result<nlohmann::json> answer = ParseJsonText(reply.msg.body_json);
+      // A reply (a whole study's trials) can be far larger than any input document.
+      Result<nlohmann::json> answer = ParseJsonText(reply.msg.body_json, std::numeric_limits<std::size_t>::max());
       if (!answer.ok()) return Status::Internal("the server sent a reply that is " + answer.message());
       return answer;
     }

@@ -1,4 +1,5 @@
 #include "robot-agent/csv_mocap.h"
+#include "gait/json_text.h"
 
 #include <cmath>
 #include <fstream>
@@ -8,6 +9,9 @@
 
 namespace gaitopt::robot {
 namespace {
+
+// A Vicon export of a 600 s trial at 1 kHz with a few markers is about 150 MB.
+constexpr std::uintmax_t kMaxMocapExportBytes = 512u << 20;
 
 std::vector<std::string> SplitCells(const std::string& line) {
   std::vector<std::string> cells;
@@ -177,11 +181,9 @@ Result<MocapRecording> ParseViconCsv(const std::string& text) {
 }
 
 Result<MocapRecording> LoadViconCsv(const std::string& path) {
-  std::ifstream file(path);
-  if (!file) return Status::InvalidArgument("cannot read motion-capture export " + path);
-  std::stringstream text;
-  text << file.rdbuf();
-  Result<MocapRecording> recording = ParseViconCsv(text.str());
+  Result<std::string> text = ReadTextFile(path, "motion-capture export", kMaxMocapExportBytes);
+  if (!text.ok()) return text.status();
+  Result<MocapRecording> recording = ParseViconCsv(*text);
   if (!recording.ok()) return Status::InvalidArgument(path + ": " + recording.message());
   return recording;
 }

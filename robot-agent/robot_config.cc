@@ -209,12 +209,10 @@ Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::st
 }
 
 Result<RobotConfig> LoadRobotConfig(const std::string& path) {
-  std::ifstream file(path);
-  if (!file) return Status::InvalidArgument("cannot read robot config " + path);
-  std::stringstream text;
-  text << file.rdbuf();
+  Result<std::string> text = ReadTextFile(path, "robot config", kMaxJsonBytes);
+  if (!text.ok()) return text.status();
   const std::string base_dir = std::filesystem::path(path).parent_path().string();
-  Result<RobotConfig> config = ParseRobotConfig(text.str(), base_dir.empty() ? "." : base_dir);
+  Result<RobotConfig> config = ParseRobotConfig(*text, base_dir.empty() ? "." : base_dir);
   if (!config.ok()) return Status::InvalidArgument(path + ": " + config.message());
   return config;
 }

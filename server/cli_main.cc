@@ -42,11 +42,9 @@ Result<json> Ask(const gaitopt::program::ProgramOptions& program, const CliOptio
 }
 
 Result<json> ReadStudyFile(const std::string& path) {
-  std::ifstream file(path);
-  if (!file) return Status::InvalidArgument("cannot read study file " + path);
-  std::stringstream text;
-  text << file.rdbuf();
-  Result<json> study = gaitopt::ParseJsonText(text.str());
+  Result<std::string> text = gaitopt::ReadTextFile(path, "study file", gaitopt::kMaxJsonBytes);
+  if (!text.ok()) return text.status();
+  Result<json> study = gaitopt::ParseJsonText(*text);
   if (!study.ok()) return study.status().Prefixed("study file " + path + ": ");
   return study;
 }

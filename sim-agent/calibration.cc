@@ -271,11 +271,9 @@ Result<GammaGrid> ParseGammaGrid(const std::string& text) {
 }
 
 Result<GammaGrid> LoadGammaGrid(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::InvalidArgument("cannot read grid file " + path);
-  std::ostringstream text;
-  text << in.rdbuf();
-  Result<GammaGrid> grid = ParseGammaGrid(text.str());
+  Result<std::string> text = ReadTextFile(path, "grid file", kMaxJsonBytes);
+  if (!text.ok()) return text.status();
+  Result<GammaGrid> grid = ParseGammaGrid(*text);
   if (!grid.ok()) return Status::InvalidArgument(path + ": " + grid.message());
   return grid;
 }

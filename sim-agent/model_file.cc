@@ -72,12 +72,9 @@ Result<ModelParams> ParseModelJson(const std::string& text) {
 }
 
 Result<ModelParams> LoadModelFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::InvalidArgument("cannot read model file " + path);
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return Status::InvalidArgument("cannot read model file " + path);
-  Result<ModelParams> params = ParseModelJson(text.str());
+  Result<std::string> text = ReadTextFile(path, "model file", kMaxJsonBytes);
+  if (!text.ok()) return text.status();
+  Result<ModelParams> params = ParseModelJson(*text);
   if (!params.ok()) return Status::InvalidArgument(path + ": " + params.message());
   return params;
 }

@@ -21,6 +21,9 @@
       </Peers>
     </Discovery>
     <Internal>
+      <!-- The largest legitimate sample is a 600 s trace at 2 kHz (38.4 MB); Cyclone drops anything
+           bigger when it arrives, so it never reaches gaitopt's code. -->
+      <MaxSampleSize>48MiB</MaxSampleSize>
       <SocketReceiveBufferSize min="4MB"/>
       <SocketSendBufferSize min="2MB"/>
     </Internal>

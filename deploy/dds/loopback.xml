@@ -20,6 +20,9 @@
       </Peers>
     </Discovery>
     <Internal>
+      <!-- The largest legitimate sample is a 600 s trace at 2 kHz (38.4 MB); Cyclone drops anything
+           bigger when it arrives, so it never reaches gaitopt's code. -->
+      <MaxSampleSize>48MiB</MaxSampleSize>
       <SocketReceiveBufferSize min="2MB"/>
       <SocketSendBufferSize min="1MB"/>
     </Internal>

@@ -36,7 +36,7 @@ add_executable(compare
   reference.cc
   regret_svg.cc
 )
-target_link_libraries(compare PRIVATE gaitopt_server_core gaitopt_sim_model gaitopt_paired_stats CLI11::CLI11
+target_link_libraries(compare PRIVATE gaitopt_server_core gaitopt_sim_model gaitopt_paired_stats gaitopt_json CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 
 # The bo_suite benchmark (tests/bench/bo_suite.py): an agent answering trials from a known noisy test

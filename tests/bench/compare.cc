@@ -54,6 +54,7 @@
 
 #include "server/optimizer.h"
 #include "query/regret.h"
+#include "gait/json_text.h"
 #include "study/study.h"
 #include "server/nelder_mead.h"  // RankPriorGaits: the start gait
 #include "sim-agent/model_file.h"
@@ -114,11 +115,9 @@ Result<StudyConfig> MethodConfig(const Json& base, const std::string& method, st
 Result<Json> LoadStudyBase(const std::string& path) {
   std::string text = kDefaultStudy;
   if (!path.empty()) {
-    std::ifstream file(path);
-    if (!file) return Status::InvalidArgument("cannot read study file " + path);
-    std::stringstream contents;
-    contents << file.rdbuf();
-    text = contents.str();
+    Result<std::string> contents = gaitopt::ReadTextFile(path, "study file", gaitopt::kMaxJsonBytes);
+    if (!contents.ok()) return contents.status();
+    text = *contents;
   }
   Json base = Json::parse(text, nullptr, false);
   if (base.is_discarded() || !base.is_object()) return Status::InvalidArgument("study file: not a JSON object");

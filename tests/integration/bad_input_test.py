@@ -55,6 +55,26 @@ def main(cluster):
         assert not reply["ok"] and "nested deeper than 64 levels" in reply["error"], reply
         assert reply["error_code"] == "invalid argument", reply
         assert cluster.server.poll() is None, f"the server died of a nested {verb}"
+    # Size: a 17 MB study file is refused by the command line before it is read, a 17 MB control body by the
+    # server before it is parsed, and a 50 MB one (over the DDS configs' MaxSampleSize) never arrives.
+    big = os.path.join(cluster.dir, "big.json")
+    with open(big, "w") as f:
+        f.write('{"name": "big", "pad": "' + "x" * (17 << 20) + '"}')
+    expect_failure(cluster.cli("study", "create", big, check=False), "bytes, more than the 16777216-byte limit")
+    forged = subprocess.run([cluster.binary("tests/integration/forge_agent"), "--control", "study.create",
+                             "--body-file", big], env=cluster.env, capture_output=True, text=True, timeout=60)
+    assert forged.returncode == 0, f"no reply to a 17 MB study.create: {forged.stderr}"
+    reply = json.loads(forged.stdout.splitlines()[-1])
+    assert not reply["ok"] and "more than the 16777216-byte limit" in reply["error"], reply
+    with open(big, "w") as f:
+        f.write("x" * (50 << 20))
+    forged = subprocess.run([cluster.binary("tests/integration/forge_agent"), "--control", "trials",
+                             "--body-file", big, "--timeout", "3"], env=cluster.env, capture_output=True, text=True,
+                            timeout=60)
+    assert forged.returncode != 0, f"a 50 MB control request was answered: {forged.stdout[-300:]}"
+    assert cluster.server.poll() is None, "the server died of a 50 MB control request"
+    assert cluster.cli_json("study", "list")["studies"][0]["name"] == "good", "no answer after a 50 MB request"
+    os.remove(big)
     expect_failure(cluster.cli("study", "show", "missing", check=False), "no study named 'missing'")
     expect_failure(cluster.cli("--db", cluster.db_path, "trials", "missing", check=False), "no study named")
     expect_failure(cluster.cli("study", "frobnicate", check=False), "", status=2)
