@@ -1,8 +1,8 @@
 # The wire contract: idlc generates C types from gaitopt.idl; gaitopt_wire wraps them for C++.
 idlc_generate(TARGET gaitopt_wire_types FILES gaitopt.idl DEFAULT_EXTENSIBILITY final)
 gaitopt_cc_library(NAME gaitopt_wire
-  SRCS control_client.cc dds.cc messages.cc qos.cc
-  HDRS control_client.h dds.h messages.h qos.h
+  SRCS cdr.cc control_client.cc dds.cc messages.cc qos.cc
+  HDRS cdr.h control_client.h dds.h messages.h qos.h detail/cdr_stream.h
   DEPS CycloneDDS::ddsc gaitopt_gait nlohmann_json::nlohmann_json
   PRIVATE_DEPS gaitopt_wire_types gaitopt_json)
 

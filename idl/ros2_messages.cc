@@ -6,6 +6,7 @@
 #include "ros2/sensor_msgs.h"
 #include "ros2/std_msgs.h"
 #include "idl/detail/sequences.h"  // after the generated types: they define the sequence structs
+#include "idl/detail/cdr_stream.h"
 
 namespace gaitopt::wire::ros2 {
 
@@ -245,6 +246,25 @@ Result<std::vector<Msg>> Ros2Reader<Msg>::Take(int max) {
 template const char* DdsTypeName<Float64MultiArray>();
 template const char* DdsTypeName<JointState>();
 template const char* DdsTypeName<PoseStamped>();
+template <typename Msg>
+Result<Msg> DecodeSample(std::string_view bytes) {
+  return detail::DecodeWith<typename Ros2Wire<Msg>::C, Msg>(bytes, Ros2Wire<Msg>::Descriptor(), &Ros2Wire<Msg>::FromWire);
+}
+
+template <typename Msg>
+std::string EncodeSample(const Msg& msg) {
+  typename Ros2Wire<Msg>::C sample{};
+  Scratch scratch;
+  Ros2Wire<Msg>::ToWire(msg, &sample, &scratch);
+  return detail::EncodeCdr(&sample, Ros2Wire<Msg>::Descriptor());
+}
+
+template Result<Float64MultiArray> DecodeSample<Float64MultiArray>(std::string_view);
+template Result<JointState> DecodeSample<JointState>(std::string_view);
+template Result<PoseStamped> DecodeSample<PoseStamped>(std::string_view);
+template std::string EncodeSample<Float64MultiArray>(const Float64MultiArray&);
+template std::string EncodeSample<JointState>(const JointState&);
+template std::string EncodeSample<PoseStamped>(const PoseStamped&);
 template class Ros2Writer<Float64MultiArray>;
 template class Ros2Writer<JointState>;
 template class Ros2Writer<PoseStamped>;

@@ -117,6 +117,15 @@ struct Ros2QosProfile {
   static Ros2QosProfile SensorData() { return {false, 5}; }
 };
 
+// --- one sample as bytes (idl/cdr.h says how) ---
+
+// The ROS 2 message in one serialised sample, decoded as a Cyclone reader decodes it, or InvalidArgument.
+template <typename Msg>
+Result<Msg> DecodeSample(std::string_view bytes);
+// The message as plain little-endian CDR with its header, as rmw_cyclonedds sends it.
+template <typename Msg>
+std::string EncodeSample(const Msg& msg);
+
 // --- typed writers and readers ---
 
 // The DDS type name each message registers with (ROS 2's), e.g. "sensor_msgs::msg::dds_::JointState_".
