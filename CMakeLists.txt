@@ -13,6 +13,7 @@ option(GAITOPT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(GAITOPT_WERROR "Treat warnings as errors" ON)
 option(GAITOPT_TESTS "Build the unit, integration and golden tests (needs GoogleTest)" ON)
 option(GAITOPT_BENCHMARKS "Build the benchmarks of tests/bench (needs GAITOPT_TESTS)" ON)
+option(GAITOPT_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang and GAITOPT_TESTS)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(GAITOPT_WERROR)
@@ -21,6 +22,14 @@ endif()
 if(GAITOPT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(GAITOPT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "GAITOPT_FUZZ needs clang (libFuzzer); configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # Coverage instrumentation everywhere; only the fuzz targets link libFuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "query/control.h"
+#include "server/control_verbs.h"
 
 namespace gaitopt::server {
 
@@ -229,29 +230,16 @@ void Service::OnResults() {
   }
 }
 
-Result<nlohmann::json> Service::HandleControl(const wire::ControlRequestMsg& request) {
-  if (request.verb == "study.create") {
-    Result<nlohmann::json> parsed = ParseJsonText(request.body_json);
-    if (!parsed.ok()) return parsed.status().Prefixed("study.create: body: ");
-    const nlohmann::json& body = *parsed;
-    if (!body.is_object() || !body.contains("study"))
-      return Status::InvalidArgument("study.create: body must be {\"study\": <study file>}");
-    Result<storage::StudyRow> created = scheduler_.CreateStudy(body.at("study").dump(), NowUnixMs());
-    if (!created.ok()) return created.status();
-    spdlog::info("study {} created ({}, budget {})", created->name, created->algorithm, created->budget);
-    return query::AnswerQuery(store_.get(), "study.show", nlohmann::json{{"name", created->name}}.dump());
-  }
-  if (request.verb == "study.calibration.add") return query::RecordCalibration(store_.get(), request.body_json, NowUnixMs());
-  if (request.verb == "ping") return nlohmann::json{{"server", "gaitopt-server"}, {"version", GAITOPT_VERSION}};
-  return query::AnswerQuery(store_.get(), request.verb, request.body_json);
-}
-
 void Service::OnControl() {
   Result<std::vector<wire::Received<wire::ControlRequestMsg>>> samples = control_reader_.Take();
   if (!samples.ok()) return spdlog::error("{}", samples.message());
   for (const auto& sample : *samples) {
     if (!sample.valid_data) continue;
-    const Result<nlohmann::json> answer = HandleControl(sample.msg);
+    const Result<nlohmann::json> answer =
+        AnswerControl(&scheduler_, store_.get(), sample.msg.verb, sample.msg.body_json, NowUnixMs());
+    if (sample.msg.verb == "study.create" && answer.ok())
+      spdlog::info("study {} created ({}, budget {})", answer->value("name", ""), answer->value("algorithm", ""),
+                   answer->value("budget", 0));
     wire::ControlReplyMsg reply{sample.msg.client_id, sample.msg.request_id, answer.ok(), answer.message(),
                                 answer.ok() ? "" : std::string(StatusCodeName(answer.code())),
                                 answer.ok() ? answer->dump() : ""};

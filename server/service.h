@@ -52,7 +52,6 @@ class Service {
   void OnResults();
   void OnControl();
   void SendAssignment(const wire::WorkRequestMsg& request, const WorkDecision& decision);
-  Result<nlohmann::json> HandleControl(const wire::ControlRequestMsg& request);
 
   DatabaseLock lock_;
   std::unique_ptr<storage::ServerStore> store_;
