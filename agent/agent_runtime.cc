@@ -1,4 +1,5 @@
 #include "agent/agent_runtime.h"
+#include "gait/host.h"
 #include "gait/trial_limits.h"
 
 #include <spdlog/spdlog.h>
@@ -19,12 +20,6 @@ std::int64_t NowUnixMs() {
 
 std::chrono::milliseconds Millis(double seconds) {
   return std::chrono::milliseconds(static_cast<long>(seconds * 1000.0));
-}
-
-std::string HostName() {
-  char host[256] = {};
-  if (gethostname(host, sizeof(host) - 1) != 0) return "unknown";
-  return host;
 }
 
 // The request a Body runs, checked: a malformed assignment is reported as a failed trial, not run.
@@ -120,6 +115,9 @@ Status AgentRuntime::CheckIdIsOurs() {
       const wire::AgentStatusMsg& other = sample.msg;
       if (!sample.valid_data || !sample.instance_alive || other.agent_id != options_.agent_id) continue;
       if (other.host == host_ && other.pid == pid) continue;  // this process
+      // A process of this host that has died (killed, crashed) before its liveliness lease ran out: the
+      // agent being restarted under its own id.
+      if (ProcessGoneFromThisHost(other.host, other.pid)) continue;
       return Status::AlreadyExists("another agent runs with --agent-id " + options_.agent_id + " (pid " +
                                    std::to_string(other.pid) + " on " + other.host +
                                    "); give every agent an id of its own");

@@ -90,6 +90,8 @@ Status Service::ClaimDomain() {
     if (!samples.ok()) return samples.status();
     for (const auto& sample : *samples) {
       if (!sample.valid_data || !sample.instance_alive || sample.msg.server_id == presence_.server_id) continue;
+      // A server of this host killed moments ago (its liveliness has not run out yet): this one replaces it.
+      if (ProcessGoneFromThisHost(sample.msg.host, sample.msg.pid)) continue;
       if (StartedBefore(sample.msg, presence_))
         return Status::FailedPrecondition("another " + Describe(sample.msg) + " serves DDS domain " +
                                           std::to_string(participant_.domain_id()) + "; one gaitopt-server per domain");

@@ -48,10 +48,4 @@ DatabaseLock::~DatabaseLock() {
   if (fd_ >= 0) ::close(fd_);  // closing the last descriptor releases the flock
 }
 
-std::string HostName() {
-  char host[256] = {};
-  if (::gethostname(host, sizeof(host) - 1) != 0 || host[0] == '\0') return "unknown";
-  return host;
-}
-
 }  // namespace gaitopt::server

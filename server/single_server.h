@@ -6,6 +6,7 @@
 
 #include <string>
 
+#include "gait/host.h"
 #include "gait/status.h"
 
 namespace gaitopt::server {
@@ -28,8 +29,5 @@ class DatabaseLock {
   explicit DatabaseLock(int fd) : fd_(fd) {}
   int fd_ = -1;
 };
-
-// This host's name ("unknown" when it has none).
-std::string HostName();
 
 }  // namespace gaitopt::server
