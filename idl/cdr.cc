@@ -34,8 +34,9 @@ Status DecodeCdr(std::string_view bytes, const dds_topic_descriptor_t* descripto
   const std::uint32_t padding = static_cast<unsigned char>(bytes[3]) & 3u;
   const auto size = static_cast<std::uint32_t>(bytes.size() - 4);
   if (size < padding) return Status::InvalidArgument("sample is shorter than its padding");
-  // Normalising swaps bytes in place and the stream reads aligned values: work on an aligned copy.
-  std::vector<std::uint64_t> data((size + 7) / 8);
+  // Normalising swaps bytes in place and the stream reads aligned values: work on an aligned copy (never
+  // empty, as Cyclone's functions take no null buffer even for zero bytes).
+  std::vector<std::uint64_t> data(size / 8 + 1);
   std::memcpy(data.data(), bytes.data() + 4, size);
   std::uint32_t offset = 0;
   if (dds_stream_normalize_data(reinterpret_cast<char*>(data.data()), &offset, size - padding,

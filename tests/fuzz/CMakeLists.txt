@@ -27,3 +27,5 @@ if(GAITOPT_FUZZ)
     add_test(NAME fuzz.${target}.seeds COMMAND ${target}_fuzz -runs=0 ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${target})
   endforeach()
 endif()
+# Inputs that once failed a target are kept in its corpus as regression-* files (make_fuzz_seeds leaves
+# them alone), so fuzz.<name>.seeds replays them on every run.
