@@ -145,7 +145,8 @@ Status GridPosterior::Observe(int arm, double y, double noise_multiplier) {
   const Eigen::Index n = static_cast<Eigen::Index>(observations_.size());
 
   // Bordered Cholesky: the new row of L is l = L^-1 k(X, x_arm), which is column `arm` of V already.
-  const Eigen::VectorXd border = cross_.row(arm).head(n).transpose();
+  // (Before the first observation V has no columns; taking a row of it would offset its null data.)
+  const Eigen::VectorXd border = n == 0 ? Eigen::VectorXd() : Eigen::VectorXd(cross_.row(arm).head(n).transpose());
   const Eigen::VectorXd* cached = CachedColumn(arm);
   // sf2 + noise - |l|^2 in this order (a cached column gives |l|^2 as sf2 - Cov(arm, arm)), so that a noise
   // below sf2's rounding is lost the same way on both paths and a repeat it cannot carry fails.
@@ -288,7 +289,8 @@ Eigen::MatrixXd GridPosterior::CovarianceColumns(const std::vector<int>& arms) c
   const Eigen::Index n = static_cast<Eigen::Index>(observations_.size());
   const Eigen::Index p = static_cast<Eigen::Index>(arms.size());
   Eigen::MatrixXd borders(n, p), columns(grid_.rows(), p);
-  for (Eigen::Index j = 0; j < p; ++j) borders.col(j) = cross_.row(arms[static_cast<std::size_t>(j)]).head(n).transpose();
+  if (n > 0)  // before the first observation V has no columns (and no data to take rows of)
+    for (Eigen::Index j = 0; j < p; ++j) borders.col(j) = cross_.row(arms[static_cast<std::size_t>(j)]).head(n).transpose();
   // k(P_j, grid) - l_j^T V, block by block of arms so that a block of V read once serves every column.
   const Eigen::Index block = StreamBlockRows(n);
   for (Eigen::Index begin = 0; begin < grid_.rows(); begin += block) {
