@@ -23,6 +23,7 @@ enum class StatusCode {
   kIOError,             // the file system or the database refused (full disk, permissions)
   kUnavailable,         // a peer did not answer or the transport failed; retrying may help
   kCancelled,           // the operation was stopped on request
+  kPermissionDenied,    // the caller's identity may not do this (DDS Security permissions)
   kInternal,            // a broken invariant of gaitopt itself
 };
 
@@ -44,6 +45,7 @@ class [[nodiscard]] Status {
   static Status IOError(std::string message) { return {StatusCode::kIOError, std::move(message)}; }
   static Status Unavailable(std::string message) { return {StatusCode::kUnavailable, std::move(message)}; }
   static Status Cancelled(std::string message) { return {StatusCode::kCancelled, std::move(message)}; }
+  static Status PermissionDenied(std::string message) { return {StatusCode::kPermissionDenied, std::move(message)}; }
   static Status Internal(std::string message) { return {StatusCode::kInternal, std::move(message)}; }
   // A failure with a code known only at run time (e.g. read from a reply); kOk becomes kInternal.
   static Status WithCode(StatusCode code, std::string message) {
@@ -77,6 +79,7 @@ inline std::string_view StatusCodeName(StatusCode code) {
     case StatusCode::kIOError: return "io error";
     case StatusCode::kUnavailable: return "unavailable";
     case StatusCode::kCancelled: return "cancelled";
+    case StatusCode::kPermissionDenied: return "permission denied";
     case StatusCode::kInternal: return "internal";
   }
   return "internal";
@@ -85,7 +88,8 @@ inline std::string_view StatusCodeName(StatusCode code) {
 inline StatusCode StatusCodeFromName(std::string_view name) {
   for (StatusCode code : {StatusCode::kOk, StatusCode::kInvalidArgument, StatusCode::kNotFound,
                           StatusCode::kAlreadyExists, StatusCode::kFailedPrecondition, StatusCode::kCorruption,
-                          StatusCode::kIOError, StatusCode::kUnavailable, StatusCode::kCancelled}) {
+                          StatusCode::kIOError, StatusCode::kUnavailable, StatusCode::kCancelled,
+                          StatusCode::kPermissionDenied}) {
     if (StatusCodeName(code) == name) return code;
   }
   return StatusCode::kInternal;

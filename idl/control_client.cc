@@ -16,27 +16,53 @@ std::string DefaultClientId(const std::string& prefix) {
 }
 
 ControlClient::ControlClient(const Participant& participant, std::string client_id)
-    : domain_id_(participant.domain_id()),
+    : participant_(participant),
+      domain_id_(participant.domain_id()),
       client_id_(std::move(client_id)),
-      writer_(participant),
       reader_(participant),
       waitset_(participant) {
   waitset_.Attach(reader_.condition());
 }
 
+template <typename Msg>
+Result<Writer<Msg>*> ControlClient::WriterFor(std::unique_ptr<Writer<Msg>>* writer, const char* topic) {
+  if (*writer) return writer->get();
+  try {
+    *writer = std::make_unique<Writer<Msg>>(participant_);
+  } catch (const DdsError& error) {
+    return Status::PermissionDenied(std::string("cannot publish on ") + topic + " (" + error.what() +
+                                    "); with DDS Security, this identity's permissions do not allow it");
+  }
+  return writer->get();
+}
+
 Result<nlohmann::json> ControlClient::Ask(const std::string& verb, const nlohmann::json& body,
                                           std::chrono::milliseconds timeout) {
+  if (IsQueryVerb(verb)) {
+    Result<Writer<QueryRequestMsg>*> writer = WriterFor(&query_writer_, "gaitopt/query_request");
+    if (!writer.ok()) return writer.status();
+    QueryRequestMsg request;
+    static_cast<ControlRequestMsg&>(request) = {client_id_, next_request_id_++, verb, body.dump()};
+    return Exchange(**writer, request, timeout);
+  }
+  Result<Writer<ControlRequestMsg>*> writer = WriterFor(&admin_writer_, "gaitopt/admin_request");
+  if (!writer.ok()) return writer.status();
+  return Exchange(**writer, ControlRequestMsg{client_id_, next_request_id_++, verb, body.dump()}, timeout);
+}
+
+template <typename Msg>
+Result<nlohmann::json> ControlClient::Exchange(Writer<Msg>& writer, const Msg& request,
+                                               std::chrono::milliseconds timeout) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   const std::string seconds = std::to_string(timeout.count() / 1000);
   // Replies are volatile: wait until the server's reply writer matches our reader before asking.
-  while (writer_.MatchedReaders() < 1 || reader_.MatchedWriters() < 1) {
+  while (writer.MatchedReaders() < 1 || reader_.MatchedWriters() < 1) {
     if (std::chrono::steady_clock::now() >= deadline)
       return Status::Unavailable("no gaitopt-server answered on DDS domain " + std::to_string(domain_id_) + " within " +
                            seconds + " s (start one, or read a database file with --db PATH)");
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  ControlRequestMsg request{client_id_, next_request_id_++, verb, body.dump()};
-  if (Status written = writer_.Write(request); !written.ok()) return written;
+  if (Status written = writer.Write(request); !written.ok()) return written;
   while (std::chrono::steady_clock::now() < deadline) {
     waitset_.Wait(std::chrono::milliseconds(100));
     Result<std::vector<Received<ControlReplyMsg>>> replies = reader_.Take();
@@ -51,7 +77,7 @@ Result<nlohmann::json> ControlClient::Ask(const std::string& verb, const nlohman
       return answer;
     }
   }
-  return Status::Unavailable("gaitopt-server did not answer '" + verb + "' within " + seconds + " s");
+  return Status::Unavailable("gaitopt-server did not answer '" + request.verb + "' within " + seconds + " s");
 }
 
 }  // namespace gaitopt::wire

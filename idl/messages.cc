@@ -21,6 +21,14 @@ const char* AgentStateName(AgentState state) {
   return "unknown";
 }
 
+bool IsQueryVerb(const std::string& verb) {
+  static const char* const kQueries[] = {"study.list", "study.show", "trials", "best", "posterior",
+                                         "regret",     "agents",     "events", "ping"};
+  for (const char* query : kQueries)
+    if (verb == query) return true;
+  return false;
+}
+
 namespace {
 
 // Writing borrows the C++ message's storage: the generated struct points into it and is only read by
@@ -226,7 +234,7 @@ struct Wire<ResultAckMsg> {
 template <>
 struct Wire<ControlRequestMsg> {
   using C = gaitopt_wire_ControlRequest;
-  static constexpr const char* kTopic = "gaitopt/control_request";
+  static constexpr const char* kTopic = "gaitopt/admin_request";
   static const dds_topic_descriptor_t* Descriptor() { return &gaitopt_wire_ControlRequest_desc; }
   static Qos MakeQos() { return ControlQos(); }
   static void ToWire(const ControlRequestMsg& m, C* c, Scratch*) {
@@ -237,6 +245,21 @@ struct Wire<ControlRequestMsg> {
   }
   static ControlRequestMsg FromWire(const C& c) {
     return {Copy(c.client_id), c.request_id, Copy(c.verb), Copy(c.body_json)};
+  }
+};
+
+// The same IDL type on the query topic.
+template <>
+struct Wire<QueryRequestMsg> {
+  using C = gaitopt_wire_ControlRequest;
+  static constexpr const char* kTopic = "gaitopt/query_request";
+  static const dds_topic_descriptor_t* Descriptor() { return Wire<ControlRequestMsg>::Descriptor(); }
+  static Qos MakeQos() { return ControlQos(); }
+  static void ToWire(const QueryRequestMsg& m, C* c, Scratch* scratch) { Wire<ControlRequestMsg>::ToWire(m, c, scratch); }
+  static QueryRequestMsg FromWire(const C& c) {
+    QueryRequestMsg m;
+    static_cast<ControlRequestMsg&>(m) = Wire<ControlRequestMsg>::FromWire(c);
+    return m;
   }
 };
 
@@ -327,6 +350,7 @@ GAITOPT_WIRE_MESSAGE(TrialAssignmentMsg)
 GAITOPT_WIRE_MESSAGE(TrialResultMsg)
 GAITOPT_WIRE_MESSAGE(ResultAckMsg)
 GAITOPT_WIRE_MESSAGE(ControlRequestMsg)
+GAITOPT_WIRE_MESSAGE(QueryRequestMsg)
 GAITOPT_WIRE_MESSAGE(ControlReplyMsg)
 #undef GAITOPT_WIRE_MESSAGE
 

@@ -76,12 +76,21 @@ struct ResultAckMsg {
   bool retry_later = false;  // the server could not store the result now (full disk): keep it, send it again
 };
 
+// A control verb for the server. Verbs that only read (IsQueryVerb) travel as QueryRequestMsg on
+// gaitopt/query_request, the others (creating a study, storing a calibration) as ControlRequestMsg on
+// gaitopt/admin_request, so that DDS Security permissions can let a viewer ask questions without letting
+// it change anything. The server answers a query on either topic, a change only on the admin topic.
 struct ControlRequestMsg {
   std::string client_id;
   std::uint64_t request_id = 0;
   std::string verb;
   std::string body_json;
 };
+struct QueryRequestMsg : ControlRequestMsg {};
+
+// True for the verbs that only read the server's state: study.list, study.show, trials, best, posterior,
+// regret, agents, events and ping.
+bool IsQueryVerb(const std::string& verb);
 
 struct ControlReplyMsg {
   std::string client_id;

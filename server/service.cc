@@ -71,6 +71,7 @@ Service::Service(DatabaseLock lock, std::unique_ptr<storage::ServerStore> store,
       work_reader_(participant_),
       result_reader_(participant_),
       control_reader_(participant_),
+      query_reader_(participant_),
       assignment_writer_(participant_),
       ack_writer_(participant_),
       reply_writer_(participant_),
@@ -79,6 +80,7 @@ Service::Service(DatabaseLock lock, std::unique_ptr<storage::ServerStore> store,
   waitset_.Attach(work_reader_.condition());
   waitset_.Attach(result_reader_.condition());
   waitset_.Attach(control_reader_.condition());
+  waitset_.Attach(query_reader_.condition());
 }
 
 Status Service::ClaimDomain() {
@@ -233,21 +235,32 @@ void Service::OnResults() {
 }
 
 void Service::OnControl() {
-  Result<std::vector<wire::Received<wire::ControlRequestMsg>>> samples = control_reader_.Take();
-  if (!samples.ok()) return spdlog::error("{}", samples.message());
-  for (const auto& sample : *samples) {
-    if (!sample.valid_data) continue;
-    const Result<nlohmann::json> answer =
-        AnswerControl(&scheduler_, store_.get(), sample.msg.verb, sample.msg.body_json, NowUnixMs());
-    if (sample.msg.verb == "study.create" && answer.ok())
-      spdlog::info("study {} created ({}, budget {})", answer->value("name", ""), answer->value("algorithm", ""),
-                   answer->value("budget", 0));
-    wire::ControlReplyMsg reply{sample.msg.client_id, sample.msg.request_id, answer.ok(), answer.message(),
-                                answer.ok() ? "" : std::string(StatusCodeName(answer.code())),
-                                answer.ok() ? answer->dump() : ""};
-    if (Status written = reply_writer_.Write(reply); !written.ok())
-      spdlog::error("reply to {}: {}", sample.msg.client_id, written.message());
-  }
+  Result<std::vector<wire::Received<wire::ControlRequestMsg>>> admin = control_reader_.Take();
+  if (!admin.ok()) return spdlog::error("{}", admin.message());
+  for (const auto& sample : *admin)
+    if (sample.valid_data) Answer(sample.msg, /*admin=*/true);
+  Result<std::vector<wire::Received<wire::QueryRequestMsg>>> queries = query_reader_.Take();
+  if (!queries.ok()) return spdlog::error("{}", queries.message());
+  for (const auto& sample : *queries)
+    if (sample.valid_data) Answer(sample.msg, /*admin=*/false);
+}
+
+void Service::Answer(const wire::ControlRequestMsg& request, bool admin) {
+  // A change arriving on the query topic is refused: with DDS Security only the admin topic's
+  // permissions say who may change the server's state.
+  const Result<nlohmann::json> answer =
+      !admin && !wire::IsQueryVerb(request.verb)
+          ? Result<nlohmann::json>(Status::PermissionDenied(
+                "'" + request.verb + "' changes the server's state and is not a query; send it on gaitopt/admin_request"))
+          : AnswerControl(&scheduler_, store_.get(), request.verb, request.body_json, NowUnixMs());
+  if (request.verb == "study.create" && answer.ok())
+    spdlog::info("study {} created ({}, budget {})", answer->value("name", ""), answer->value("algorithm", ""),
+                 answer->value("budget", 0));
+  wire::ControlReplyMsg reply{request.client_id, request.request_id, answer.ok(), answer.message(),
+                              answer.ok() ? "" : std::string(StatusCodeName(answer.code())),
+                              answer.ok() ? answer->dump() : ""};
+  if (Status written = reply_writer_.Write(reply); !written.ok())
+    spdlog::error("reply to {}: {}", request.client_id, written.message());
 }
 
 }  // namespace gaitopt::server

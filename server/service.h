@@ -51,6 +51,8 @@ class Service {
   void OnWorkRequests();
   void OnResults();
   void OnControl();
+  // Answers one control request; admin says whether it came on the admin topic (else the query topic).
+  void Answer(const wire::ControlRequestMsg& request, bool admin);
   void SendAssignment(const wire::WorkRequestMsg& request, const WorkDecision& decision);
 
   DatabaseLock lock_;
@@ -64,7 +66,8 @@ class Service {
   wire::Reader<wire::AgentStatusMsg> status_reader_;
   wire::Reader<wire::WorkRequestMsg> work_reader_;
   wire::Reader<wire::TrialResultMsg> result_reader_;
-  wire::Reader<wire::ControlRequestMsg> control_reader_;
+  wire::Reader<wire::ControlRequestMsg> control_reader_;  // gaitopt/admin_request
+  wire::Reader<wire::QueryRequestMsg> query_reader_;      // gaitopt/query_request
   wire::Writer<wire::TrialAssignmentMsg> assignment_writer_;
   wire::Writer<wire::ResultAckMsg> ack_writer_;
   wire::Writer<wire::ControlReplyMsg> reply_writer_;

@@ -33,9 +33,15 @@ class Cluster:
         self.server = None
 
     # --- processes -------------------------------------------------------------------------------
-    def _spawn(self, label, argv):
+    def env_with_config(self, config_path):
+        """The environment with another Cyclone config (e.g. a DDS Security identity's)."""
+        env = dict(self.env)
+        env["CYCLONEDDS_URI"] = "file://" + config_path
+        return env
+
+    def _spawn(self, label, argv, env=None):
         log = open(os.path.join(self.dir, f"{label}.log"), "ab")
-        process = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT, cwd=self.dir)
+        process = subprocess.Popen(argv, env=env or self.env, stdout=log, stderr=subprocess.STDOUT, cwd=self.dir)
         process.label = label
         self.processes.append(process)
         return process
@@ -43,9 +49,9 @@ class Cluster:
     def binary(self, relative):
         return os.path.join(self.bindir, relative)
 
-    def start_server(self):
-        self.server = self._spawn("server", [self.binary("server/gaitopt-server"), "--db", self.db_path])
-        self.wait_for(lambda: self.cli("study", "list", check=False).returncode == 0, 20, "server to answer")
+    def start_server(self, env=None):
+        self.server = self._spawn("server", [self.binary("server/gaitopt-server"), "--db", self.db_path], env=env)
+        self.wait_for(lambda: self.cli("study", "list", check=False, env=env).returncode == 0, 20, "server to answer")
         return self.server
 
     def kill(self, process, sig=signal.SIGKILL):
@@ -53,10 +59,10 @@ class Cluster:
             process.send_signal(sig)
         process.wait(timeout=20)
 
-    def start_sim(self, study, agent_id, pace=0.0, extra=()):
+    def start_sim(self, study, agent_id, pace=0.0, extra=(), env=None):
         argv = [self.binary("sim-agent/gaitopt-sim"), "--study", study, "--agent-id", agent_id,
                 "--outbox", self.outbox_path(agent_id), "--pace", str(pace), *extra]
-        return self._spawn(agent_id, argv)
+        return self._spawn(agent_id, argv, env=env)
 
     def outbox_path(self, agent_id):
         return os.path.join(self.dir, f"{agent_id}.outbox.db")
@@ -78,24 +84,27 @@ class Cluster:
         return open(path, encoding="utf-8", errors="replace").read() if os.path.exists(path) else ""
 
     # --- command line ----------------------------------------------------------------------------
-    def cli(self, *args, check=True, db=False, timeout=60):
+    def cli(self, *args, check=True, db=False, timeout=60, env=None):
         argv = [self.binary("server/gaitopt")]
         if db:
             argv += ["--db", self.db_path]
         argv += list(args)
-        result = subprocess.run(argv, env=self.env, capture_output=True, text=True, timeout=timeout, cwd=self.dir)
+        result = subprocess.run(argv, env=env or self.env, capture_output=True, text=True, timeout=timeout, cwd=self.dir)
         if check and result.returncode != 0:
             raise AssertionError(f"{' '.join(args)} failed ({result.returncode}): {result.stderr}")
         return result
 
-    def cli_json(self, *args, db=False):
-        return json.loads(self.cli("--json", *args, db=db).stdout)
+    def cli_json(self, *args, db=False, env=None):
+        return json.loads(self.cli("--json", *args, db=db, env=env).stdout)
 
-    def create_study(self, study):
+    def write_study(self, study):
         path = os.path.join(self.dir, study["name"] + ".json")
         with open(path, "w") as f:
             json.dump(study, f)
-        return self.cli("study", "create", path)
+        return path
+
+    def create_study(self, study, env=None):
+        return self.cli("study", "create", self.write_study(study), env=env)
 
     def study_progress(self, name):
         return self.cli_json("study", "show", name)["study"]["progress"]
