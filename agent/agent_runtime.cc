@@ -89,8 +89,8 @@ AgentRuntime::AgentRuntime(const AgentOptions& options, Body* body, std::unique_
       status_writer_(*participant_),
       request_writer_(*participant_),
       result_writer_(*participant_),
-      assignment_reader_(*participant_),
-      ack_reader_(*participant_),
+      assignment_reader_(*participant_, wire::AgentPartition(options_.agent_id)),
+      ack_reader_(*participant_, wire::AgentPartition(options_.agent_id)),
       assignment_waitset_(*participant_),
       ack_waitset_(*participant_) {
   assignment_waitset_.Attach(assignment_reader_.condition());

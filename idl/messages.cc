@@ -282,9 +282,23 @@ struct Wire<ControlReplyMsg> {
   }
 };
 
+std::string AgentPartition(const std::string& agent_id) { return "agent/" + agent_id; }
+
+namespace {
+
+// The message's QoS, in `partition` when one is given.
 template <typename Msg>
-Writer<Msg>::Writer(const Participant& participant)
-    : writer_(participant, Wire<Msg>::Descriptor(), Wire<Msg>::kTopic, Wire<Msg>::MakeQos()) {}
+Qos QosIn(const std::string& partition) {
+  Qos qos = Wire<Msg>::MakeQos();
+  if (!partition.empty()) dds_qset_partition1(qos.get(), partition.c_str());
+  return qos;
+}
+
+}  // namespace
+
+template <typename Msg>
+Writer<Msg>::Writer(const Participant& participant, const std::string& partition)
+    : writer_(participant, Wire<Msg>::Descriptor(), Wire<Msg>::kTopic, QosIn<Msg>(partition)) {}
 
 template <typename Msg>
 Status Writer<Msg>::Write(const Msg& msg) {
@@ -303,8 +317,8 @@ Status Writer<Msg>::Unregister(const Msg& msg) {
 }
 
 template <typename Msg>
-Reader<Msg>::Reader(const Participant& participant)
-    : reader_(participant, Wire<Msg>::Descriptor(), Wire<Msg>::kTopic, Wire<Msg>::MakeQos()) {}
+Reader<Msg>::Reader(const Participant& participant, const std::string& partition)
+    : reader_(participant, Wire<Msg>::Descriptor(), Wire<Msg>::kTopic, QosIn<Msg>(partition)) {}
 
 template <typename Msg>
 Result<std::vector<Received<Msg>>> Reader<Msg>::Take(int max) {

@@ -113,10 +113,15 @@ struct Received {
   Msg msg;  // for an invalid sample only the key fields are filled
 };
 
+// The DDS partition an agent's own assignments and acks travel in, "agent/<agent id>": its readers see
+// only its own, and DDS Security permissions can grant an identity only its own agents' partitions.
+std::string AgentPartition(const std::string& agent_id);
+
 template <typename Msg>
 class Writer {
  public:
-  explicit Writer(const Participant& participant);
+  // partition: the DDS partition to publish in; empty for the default partition.
+  explicit Writer(const Participant& participant, const std::string& partition = "");
   Status Write(const Msg& msg);
   // Unregisters the instance of msg's key, so readers see it lose its writer.
   Status Unregister(const Msg& msg);
@@ -132,7 +137,8 @@ class Writer {
 template <typename Msg>
 class Reader {
  public:
-  explicit Reader(const Participant& participant);
+  // partition: the DDS partition to read from; empty for the default partition.
+  explicit Reader(const Participant& participant, const std::string& partition = "");
   // Takes every sample now available (up to `max`).
   Result<std::vector<Received<Msg>>> Take(int max = 64);
   dds_entity_t condition() const { return reader_.condition(); }

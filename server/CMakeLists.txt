@@ -10,7 +10,7 @@ gaitopt_cc_library(NAME gaitopt_server_core
   PRIVATE_DEPS gaitopt_json Boost::headers)
 
 gaitopt_cc_binary(NAME gaitopt-server
-  SRCS server_main.cc service.cc single_server.cc
+  SRCS server_main.cc service.cc single_server.cc agent_writers.h
   DEPS gaitopt_server_core gaitopt_wire gaitopt_json gaitopt_program spdlog::spdlog)
 
 gaitopt_cc_binary(NAME gaitopt

@@ -72,8 +72,8 @@ Service::Service(DatabaseLock lock, std::unique_ptr<storage::ServerStore> store,
       result_reader_(participant_),
       control_reader_(participant_),
       query_reader_(participant_),
-      assignment_writer_(participant_),
-      ack_writer_(participant_),
+      assignment_writers_(participant_),
+      ack_writers_(participant_),
       reply_writer_(participant_),
       waitset_(participant_) {
   waitset_.Attach(status_reader_.condition());
@@ -167,6 +167,9 @@ void Service::OnAgentStatus() {
                           status.version,  wire::AgentStateName(status.state), status.study,
                           static_cast<std::int64_t>(status.trial_id), true, now, now};
     if (Status stored = store_->UpsertAgent(row); !stored.ok()) spdlog::error("{}", stored.message());
+    // The agent's own writers, before it asks for work, so they have matched its readers by then.
+    for (const Status& prepared : {assignment_writers_.Prepare(status.agent_id), ack_writers_.Prepare(status.agent_id)})
+      if (!prepared.ok()) spdlog::warn("{}", prepared.message());
   }
 }
 
@@ -211,7 +214,7 @@ void Service::SendAssignment(const wire::WorkRequestMsg& request, const WorkDeci
     assignment.parameter_values = trial.parameters;
     spdlog::info("trial {} (study {}, #{}) -> agent {}", trial.id, config.name, trial.seq, request.agent_id);
   }
-  if (Status written = assignment_writer_.Write(assignment); !written.ok())
+  if (Status written = assignment_writers_.Write(request.agent_id, assignment); !written.ok())
     spdlog::error("assignment for {}: {}", request.agent_id, written.message());
 }
 
@@ -230,7 +233,8 @@ void Service::OnResults() {
     }
     if (decision.study_completed) spdlog::info("study {} completed its budget", msg.study);
     wire::ResultAckMsg ack{msg.agent_id, msg.trial_id, decision.accepted, decision.reason, decision.retry_later};
-    if (Status written = ack_writer_.Write(ack); !written.ok()) spdlog::error("ack to {}: {}", msg.agent_id, written.message());
+    if (Status written = ack_writers_.Write(msg.agent_id, ack); !written.ok())
+      spdlog::error("ack to {}: {}", msg.agent_id, written.message());
   }
 }
 

@@ -15,6 +15,7 @@
 #include "gait/status.h"
 #include "idl/dds.h"
 #include "idl/messages.h"
+#include "server/agent_writers.h"
 #include "server/scheduler.h"
 #include "server/single_server.h"
 #include "storage/server_store.h"
@@ -68,8 +69,8 @@ class Service {
   wire::Reader<wire::TrialResultMsg> result_reader_;
   wire::Reader<wire::ControlRequestMsg> control_reader_;  // gaitopt/admin_request
   wire::Reader<wire::QueryRequestMsg> query_reader_;      // gaitopt/query_request
-  wire::Writer<wire::TrialAssignmentMsg> assignment_writer_;
-  wire::Writer<wire::ResultAckMsg> ack_writer_;
+  AgentWriters<wire::TrialAssignmentMsg> assignment_writers_;  // per agent, in its partition
+  AgentWriters<wire::ResultAckMsg> ack_writers_;
   wire::Writer<wire::ControlReplyMsg> reply_writer_;
   wire::WaitSet waitset_;
 };

@@ -24,21 +24,26 @@ namespace wire = gaitopt::wire;
 using nlohmann::json;
 
 struct Forger {
-  Forger(int domain, const std::string& config)
+  // Reads the assignments and acks of agent_id, the agent it poses as, and the acks of its impostor
+  // (a result claiming to come from another agent is answered in that agent's partition).
+  Forger(int domain, const std::string& config, const std::string& agent_id)
       : participant(domain, config),
         requests(participant),
         results(participant),
-        assignments(participant),
-        acks(participant),
+        assignments(participant, wire::AgentPartition(agent_id)),
+        acks(participant, wire::AgentPartition(agent_id)),
+        impostor_acks(participant, wire::AgentPartition(agent_id + "-impostor")),
         waitset(participant) {
     waitset.Attach(assignments.condition());
     waitset.Attach(acks.condition());
+    waitset.Attach(impostor_acks.condition());
   }
   wire::Participant participant;
   wire::Writer<wire::WorkRequestMsg> requests;
   wire::Writer<wire::TrialResultMsg> results;
   wire::Reader<wire::TrialAssignmentMsg> assignments;
   wire::Reader<wire::ResultAckMsg> acks;
+  wire::Reader<wire::ResultAckMsg> impostor_acks;
   wire::WaitSet waitset;
 };
 
@@ -93,7 +98,9 @@ bool SendAndAwaitAck(Forger& forger, const wire::TrialResultMsg& result, double 
   while (std::chrono::steady_clock::now() < deadline) {
     forger.waitset.Wait(std::chrono::milliseconds(100));
     auto samples = forger.acks.Take();
-    if (!samples.ok()) return false;
+    auto impostors = forger.impostor_acks.Take();
+    if (!samples.ok() || !impostors.ok()) return false;
+    samples->insert(samples->end(), impostors->begin(), impostors->end());
     for (const auto& sample : *samples)
       if (sample.valid_data && sample.msg.agent_id == result.agent_id && sample.msg.trial_id == result.trial_id) {
         *ack = sample.msg;
@@ -166,7 +173,7 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  Forger forger(program.domain_id, program.dds_config);
+  Forger forger(program.domain_id, program.dds_config, agent_id);
   wire::TrialAssignmentMsg assignment;
   if (!RequestTrial(forger, agent_id, study, timeout_s, &assignment) ||
       assignment.status != wire::AssignmentStatus::kRun) {

@@ -5,7 +5,8 @@ every attempt nothing stored has changed and the server still serves:
 - one whose identity comes from a rogue lab's CA finds no server;
 - one with an expired identity cannot even join;
 - a sim agent's identity cannot create a study (no permission on gaitopt/admin_request);
-- a viewer can list studies but cannot create one.
+- a viewer can list studies but cannot create one;
+- an agent identity cannot read another agent's assignments (they travel in that agent's partition).
 The same attempts without security succeed (the unsecured server at the end), so each refusal is the
 security's doing."""
 
@@ -27,7 +28,7 @@ def main(cluster):
     pki(cluster, "add-participant", lab, "operator", "expired", "--not-before", "20200101000000Z",
         "--not-after", "20210101000000Z")
     env = {name: cluster.env_with_config(os.path.join(lab, f"{name}.xml"))
-           for name in ("server", "sim", "operator", "viewer", "expired")}
+           for name in ("server", "sim", "robot", "operator", "viewer", "expired")}
     env["rogue"] = cluster.env_with_config(os.path.join(rogue, "operator.xml"))
 
     cluster.start_server(env=env["server"])
@@ -67,6 +68,11 @@ def main(cluster):
                                 timeout=60)
         assert forged.returncode != 0, f"{who}: a forged calibration was answered: {forged.stdout}"
         assert cluster.query("SELECT COUNT(*) FROM calibrations") == [(0,)], f"{who} stored a calibration"
+    # The robot identity posing as the sim identity's agent sim-1: it may not read sim-1's partition.
+    posing = subprocess.run([cluster.binary("tests/integration/forge_agent"), "--study", "secure", "--agent-id",
+                             "sim-1", "--timeout", "4"], env=env["robot"], capture_output=True, text=True, timeout=60)
+    assert posing.returncode != 0 and "Not Allowed By Security" in posing.stderr, \
+        f"the robot identity read sim-1's assignments ({posing.returncode}): {posing.stderr[-500:]}"
     names = [s["name"] for s in cluster.cli_json("study", "list", env=env["viewer"])["studies"]]
     assert names == ["secure"], f"the viewer sees {names}"
 
