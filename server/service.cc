@@ -257,9 +257,11 @@ void Service::Answer(const wire::ControlRequestMsg& request, bool admin) {
           ? Result<nlohmann::json>(Status::PermissionDenied(
                 "'" + request.verb + "' changes the server's state and is not a query; send it on gaitopt/admin_request"))
           : AnswerControl(&scheduler_, store_.get(), request.verb, request.body_json, NowUnixMs());
-  if (request.verb == "study.create" && answer.ok())
-    spdlog::info("study {} created ({}, budget {})", answer->value("name", ""), answer->value("algorithm", ""),
-                 answer->value("budget", 0));
+  if (request.verb == "study.create" && answer.ok() && answer->contains("study")) {
+    const nlohmann::json& study = answer->at("study");
+    spdlog::info("study {} created ({}, budget {})", study.value("name", ""), study.value("algorithm", ""),
+                 study.value("budget", 0));
+  }
   wire::ControlReplyMsg reply{request.client_id, request.request_id, answer.ok(), answer.message(),
                               answer.ok() ? "" : std::string(StatusCodeName(answer.code())),
                               answer.ok() ? answer->dump() : ""};
