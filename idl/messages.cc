@@ -341,15 +341,12 @@ Result<std::vector<Received<Msg>>> Reader<Msg>::Take(int max) {
 
 template <typename Msg>
 Result<Msg> DecodeSample(std::string_view bytes) {
-  return detail::DecodeWith<typename Wire<Msg>::C, Msg>(bytes, Wire<Msg>::Descriptor(), &Wire<Msg>::FromWire);
+  return detail::DecodeVia<Wire<Msg>, Msg>(bytes);
 }
 
 template <typename Msg>
 std::string EncodeSample(const Msg& msg) {
-  typename Wire<Msg>::C sample{};
-  Scratch scratch;
-  Wire<Msg>::ToWire(msg, &sample, &scratch);
-  return detail::EncodeCdr(&sample, Wire<Msg>::Descriptor());
+  return detail::EncodeVia<Wire<Msg>, Scratch>(msg);
 }
 
 #define GAITOPT_WIRE_MESSAGE(Msg)                         \

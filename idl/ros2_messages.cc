@@ -248,15 +248,12 @@ template const char* DdsTypeName<JointState>();
 template const char* DdsTypeName<PoseStamped>();
 template <typename Msg>
 Result<Msg> DecodeSample(std::string_view bytes) {
-  return detail::DecodeWith<typename Ros2Wire<Msg>::C, Msg>(bytes, Ros2Wire<Msg>::Descriptor(), &Ros2Wire<Msg>::FromWire);
+  return detail::DecodeVia<Ros2Wire<Msg>, Msg>(bytes);
 }
 
 template <typename Msg>
 std::string EncodeSample(const Msg& msg) {
-  typename Ros2Wire<Msg>::C sample{};
-  Scratch scratch;
-  Ros2Wire<Msg>::ToWire(msg, &sample, &scratch);
-  return detail::EncodeCdr(&sample, Ros2Wire<Msg>::Descriptor());
+  return detail::EncodeVia<Ros2Wire<Msg>, Scratch>(msg);
 }
 
 template Result<Float64MultiArray> DecodeSample<Float64MultiArray>(std::string_view);

@@ -20,14 +20,23 @@ void FreeDecoded(void* sample, const dds_topic_descriptor_t* descriptor);
 // The sample as XCDR1 little-endian, behind its encapsulation header.
 std::string EncodeCdr(const void* sample, const dds_topic_descriptor_t* descriptor);
 
-// Decodes into the generated struct C and converts it with from_wire, freeing what Cyclone allocated.
-template <typename C, typename Msg, typename FromWire>
-Result<Msg> DecodeWith(std::string_view bytes, const dds_topic_descriptor_t* descriptor, FromWire from_wire) {
-  C sample{};
-  if (Status decoded = DecodeCdr(bytes, descriptor, &sample); !decoded.ok()) return decoded;
-  Msg msg = from_wire(sample);
-  FreeDecoded(&sample, descriptor);
+// DecodeSample and EncodeSample of a message family, given its trait W (Wire<Msg> or Ros2Wire<Msg>: the
+// generated type C, Descriptor(), ToWire and FromWire) and the Scratch its ToWire borrows into.
+template <typename W, typename Msg>
+Result<Msg> DecodeVia(std::string_view bytes) {
+  typename W::C sample{};
+  if (Status decoded = DecodeCdr(bytes, W::Descriptor(), &sample); !decoded.ok()) return decoded;
+  Msg msg = W::FromWire(sample);
+  FreeDecoded(&sample, W::Descriptor());
   return msg;
+}
+
+template <typename W, typename Scratch, typename Msg>
+std::string EncodeVia(const Msg& msg) {
+  typename W::C sample{};
+  Scratch scratch;
+  W::ToWire(msg, &sample, &scratch);
+  return EncodeCdr(&sample, W::Descriptor());
 }
 
 }  // namespace gaitopt::wire::detail
