@@ -86,9 +86,11 @@ AgentRuntime::AgentRuntime(const AgentOptions& options, Body* body, std::unique_
       outbox_(std::move(outbox)),
       host_(HostName()),
       participant_(std::move(participant)),
-      status_writer_(*participant_),
-      request_writer_(*participant_),
-      result_writer_(*participant_),
+      // Everything this agent says goes in its own partition: the server attributes a message to the agent
+      // whose partition its writer is in, and DDS Security grants an identity only its own agents' partitions.
+      status_writer_(*participant_, wire::AgentPartition(options_.agent_id)),
+      request_writer_(*participant_, wire::AgentPartition(options_.agent_id)),
+      result_writer_(*participant_, wire::AgentPartition(options_.agent_id)),
       assignment_reader_(*participant_, wire::AgentPartition(options_.agent_id)),
       ack_reader_(*participant_, wire::AgentPartition(options_.agent_id)),
       assignment_waitset_(*participant_),
@@ -104,7 +106,7 @@ void AgentRuntime::Announce(wire::AgentState state, std::uint64_t trial_id) {
 }
 
 Status AgentRuntime::CheckIdIsOurs() {
-  wire::Reader<wire::AgentStatusMsg> peers(*participant_);
+  wire::Reader<wire::AgentStatusMsg> peers(*participant_, wire::AgentPartition(options_.agent_id));
   const auto pid = static_cast<std::int32_t>(getpid());
   const auto deadline = std::chrono::steady_clock::now() + kIdCheckWait;
   while (std::chrono::steady_clock::now() < deadline) {

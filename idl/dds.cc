@@ -161,6 +161,26 @@ int UntypedReader::MatchedWriters() const {
   return static_cast<int>(status.current_count);
 }
 
+Result<std::vector<std::string>> UntypedReader::WriterPartitions(dds_instance_handle_t publication_handle) {
+  if (auto known = writer_partitions_.find(publication_handle); known != writer_partitions_.end()) return known->second;
+  dds_builtintopic_endpoint_t* writer = dds_get_matched_publication_data(reader_.get(), publication_handle);
+  if (writer == nullptr) return Status::NotFound("the writer of a sample on " + topic_name_ + " is gone");
+  std::vector<std::string> partitions;
+  uint32_t count = 0;
+  char** names = nullptr;
+  if (writer->qos != nullptr && dds_qget_partition(writer->qos, &count, &names)) {
+    for (uint32_t i = 0; i < count; ++i) {
+      partitions.emplace_back(names[i]);
+      dds_free(names[i]);
+    }
+    dds_free(names);
+  }
+  dds_builtintopic_free_endpoint(writer);
+  if (writer_partitions_.size() >= kMaxRememberedWriters) writer_partitions_.clear();
+  writer_partitions_.emplace(publication_handle, partitions);
+  return partitions;
+}
+
 WaitSet::WaitSet(const Participant& participant)
     : waitset_(CheckEntity(dds_create_waitset(participant.get()), "creating a waitset")) {}
 

@@ -11,6 +11,7 @@
 #include <dds/dds.h>
 
 #include <chrono>
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -139,10 +140,16 @@ class UntypedReader {
   // The condition a WaitSet waits on: "this reader has samples not yet taken".
   dds_entity_t condition() const { return condition_.get(); }
   int MatchedWriters() const;
+  // The partitions of the writer a sample came from (TakenSample::publication_handle); NotFound once that
+  // writer is gone and was never asked about before. Answers are remembered, so a writer's last samples
+  // (its unregistration when it dies) are still attributed after it has gone.
+  Result<std::vector<std::string>> WriterPartitions(dds_instance_handle_t publication_handle);
   dds_entity_t get() const { return reader_.get(); }
 
  private:
+  static constexpr std::size_t kMaxRememberedWriters = 65536;
   Result<int> TakeRaw(void** samples, dds_sample_info_t* infos, int max);
+  std::map<dds_instance_handle_t, std::vector<std::string>> writer_partitions_;
   std::string topic_name_;
   Topic topic_;
   Entity reader_;

@@ -284,6 +284,14 @@ struct Wire<ControlReplyMsg> {
 
 std::string AgentPartition(const std::string& agent_id) { return "agent/" + agent_id; }
 
+std::string AgentOfPartition(const std::string& partition) {
+  constexpr std::string_view kPrefix = "agent/";
+  // A pattern (* or ?) names no one agent.
+  const bool agent = partition.size() > kPrefix.size() && partition.compare(0, kPrefix.size(), kPrefix) == 0 &&
+                     partition.find_first_of("*?") == std::string::npos;
+  return agent ? partition.substr(kPrefix.size()) : "";
+}
+
 namespace {
 
 // The message's QoS, in `partition` when one is given.
@@ -329,6 +337,7 @@ Result<std::vector<Received<Msg>>> Reader<Msg>::Take(int max) {
         Received<Msg> r;
         r.valid_data = sample.valid_data;
         r.instance_alive = sample.instance_alive;
+        r.publication_handle = sample.publication_handle;
         // An invalid sample carries only the key fields; the rest of the struct is zeroed, which every
         // FromWire copies safely (null strings become empty).
         r.msg = Wire<Msg>::FromWire(*sample.data);

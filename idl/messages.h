@@ -110,12 +110,17 @@ template <typename Msg>
 struct Received {
   bool valid_data = false;
   bool instance_alive = true;
+  dds_instance_handle_t publication_handle = 0;  // the writer it came from (Reader::WriterPartitions)
   Msg msg;  // for an invalid sample only the key fields are filled
 };
 
 // The DDS partition an agent's own assignments and acks travel in, "agent/<agent id>": its readers see
 // only its own, and DDS Security permissions can grant an identity only its own agents' partitions.
 std::string AgentPartition(const std::string& agent_id);
+// The agent an agent partition belongs to ("" for any other partition): the inverse of AgentPartition.
+std::string AgentOfPartition(const std::string& partition);
+// The pattern the server reads every agent's partition with.
+inline constexpr const char* kEveryAgentPartition = "agent/*";
 
 template <typename Msg>
 class Writer {
@@ -143,6 +148,10 @@ class Reader {
   Result<std::vector<Received<Msg>>> Take(int max = 64);
   dds_entity_t condition() const { return reader_.condition(); }
   int MatchedWriters() const { return reader_.MatchedWriters(); }
+  // The partitions of the writer a sample came from; see UntypedReader::WriterPartitions.
+  Result<std::vector<std::string>> WriterPartitions(const Received<Msg>& sample) {
+    return reader_.WriterPartitions(sample.publication_handle);
+  }
 
  private:
   UntypedReader reader_;

@@ -25,6 +25,18 @@ bool StartedBefore(const wire::ServerPresenceMsg& a, const wire::ServerPresenceM
   return a.started_unix_ms != b.started_unix_ms ? a.started_unix_ms < b.started_unix_ms : a.server_id < b.server_id;
 }
 
+// The agent whose partition a sample's writer publishes in. Agents publish only in their own partition
+// (wire::AgentPartition), and under DDS Security only an identity whose permissions grant that partition
+// can, so a message naming another agent than its writer's is forged.
+template <typename Msg>
+Result<std::string> SendingAgent(wire::Reader<Msg>& reader, const wire::Received<Msg>& sample) {
+  Result<std::vector<std::string>> partitions = reader.WriterPartitions(sample);
+  if (!partitions.ok()) return partitions.status();
+  if (partitions->size() != 1 || wire::AgentOfPartition(partitions->front()).empty())
+    return Status::PermissionDenied("its writer is not in exactly one agent's partition");
+  return wire::AgentOfPartition(partitions->front());
+}
+
 std::string Describe(const wire::ServerPresenceMsg& server) {
   return "gaitopt-server pid " + std::to_string(server.pid) + " on " + server.host + " with database " + server.db_path;
 }
@@ -67,9 +79,9 @@ Service::Service(DatabaseLock lock, std::unique_ptr<storage::ServerStore> store,
       participant_(options.domain_id, options.dds_config),
       presence_writer_(participant_),
       presence_reader_(participant_),
-      status_reader_(participant_),
-      work_reader_(participant_),
-      result_reader_(participant_),
+      status_reader_(participant_, wire::kEveryAgentPartition),
+      work_reader_(participant_, wire::kEveryAgentPartition),
+      result_reader_(participant_, wire::kEveryAgentPartition),
       control_reader_(participant_),
       query_reader_(participant_),
       assignment_writers_(participant_),
@@ -156,6 +168,8 @@ void Service::OnAgentStatus() {
   for (const auto& sample : *samples) {
     const wire::AgentStatusMsg& status = sample.msg;
     if (status.agent_id.empty()) continue;
+    // Also when its writer has gone (liveliness lost): only the agent's own writer may end its instance.
+    if (!FromItsAgent("agent status", SendingAgent(status_reader_, sample), status.agent_id)) continue;
     if (!sample.valid_data || !sample.instance_alive) {
       // Liveliness lost or the agent unregistered: it is gone (its trial stays leased until the deadline).
       (void)store_->MarkAgentDisconnected(status.agent_id, now);
@@ -173,6 +187,19 @@ void Service::OnAgentStatus() {
   }
 }
 
+bool Service::FromItsAgent(const char* what, const Result<std::string>& sender, const std::string& agent_id) {
+  if (sender.ok() && *sender == agent_id) return true;
+  const std::string why = sender.ok() ? "it names agent " + agent_id + " but was sent by agent " + *sender
+                                      : "it names agent " + agent_id + " but " + sender.message();
+  spdlog::warn("ignored a {}: {}", what, why);
+  // One event per forger and name it used, however often it tries.
+  if (sender.code() != StatusCode::kNotFound && forgeries_seen_.size() < kMaxForgeriesRecorded &&
+      forgeries_seen_.insert((sender.ok() ? *sender : "") + "\n" + agent_id).second)
+    (void)store_->RecordEvent({0, NowUnixMs(), std::nullopt, std::nullopt, agent_id, "forged_agent_id",
+                               std::string(what) + ": " + why});
+  return false;
+}
+
 void Service::OnWorkRequests() {
   Result<std::vector<wire::Received<wire::WorkRequestMsg>>> samples = work_reader_.Take();
   if (!samples.ok()) return spdlog::error("{}", samples.message());
@@ -183,6 +210,7 @@ void Service::OnWorkRequests() {
       spdlog::warn("ignored a work request without an agent id");
       continue;
     }
+    if (!FromItsAgent("work request", SendingAgent(work_reader_, sample), request.agent_id)) continue;
     WorkDecision decision = scheduler_.RequestWork(request.agent_id, request.study,
                                                    static_cast<std::int64_t>(request.request_seq), NowUnixMs());
     SendAssignment(request, decision);
@@ -224,6 +252,15 @@ void Service::OnResults() {
   for (const auto& sample : *samples) {
     if (!sample.valid_data) continue;
     const wire::TrialResultMsg& msg = sample.msg;
+    const Result<std::string> sender = SendingAgent(result_reader_, sample);
+    if (!FromItsAgent("trial result", sender, msg.agent_id)) {
+      // A forger is told so in its own partition; a result whose writer is gone has no one to tell.
+      if (!sender.ok()) continue;
+      const std::string reason = "the result names agent " + msg.agent_id + " but was sent by agent " + *sender;
+      if (Status written = ack_writers_.Write(*sender, {msg.agent_id, msg.trial_id, false, reason, false}); !written.ok())
+        spdlog::error("ack to {}: {}", *sender, written.message());
+      continue;
+    }
     const ResultDecision decision = scheduler_.SubmitResult(msg, NowUnixMs());
     if (decision.accepted) {
       spdlog::info("trial {} from {}: accepted{}{}", msg.trial_id, msg.agent_id, decision.reason.empty() ? "" : ", ",

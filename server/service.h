@@ -49,6 +49,9 @@ class Service {
   template <typename Handler>
   void Guarded(const char* what, Handler&& handler);
   void OnAgentStatus();
+  // True when `sender` (the agent whose partition a message's writer is in) is the agent_id the message
+  // names; otherwise logs why and records a forged_agent_id event (once per sender and name).
+  bool FromItsAgent(const char* what, const Result<std::string>& sender, const std::string& agent_id);
   void OnWorkRequests();
   void OnResults();
   void OnControl();
@@ -61,6 +64,8 @@ class Service {
   Scheduler scheduler_;
   wire::ServerPresenceMsg presence_;
   std::set<std::string> other_servers_;
+  static constexpr std::size_t kMaxForgeriesRecorded = 4096;
+  std::set<std::string> forgeries_seen_;
   wire::Participant participant_;
   wire::Writer<wire::ServerPresenceMsg> presence_writer_;
   wire::Reader<wire::ServerPresenceMsg> presence_reader_;

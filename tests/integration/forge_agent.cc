@@ -1,7 +1,8 @@
 // forge_agent: a test tool that speaks the wire contract like an agent, to check how the server treats
 // results it must reject. It asks for one trial on a study, then sends forged results for it (wrong
-// lease token, unknown trial, NaN in the trace, wrong length, wrong sample rate, another agent's trial)
-// and, when asked, a valid result and its duplicate. Prints one JSON line per step on stdout.
+// lease token, unknown trial, NaN in the trace, wrong length, wrong sample rate, another agent's trial
+// sent by that other agent, a result naming another agent than the one sending it) and, when asked, a
+// valid result and its duplicate. Prints one JSON line per step on stdout.
 // With --control VERB --body-file FILE it instead sends one control request with the file's bytes as its
 // body, as a hostile client could, and prints the server's reply.
 #include <nlohmann/json.hpp>
@@ -24,12 +25,13 @@ namespace wire = gaitopt::wire;
 using nlohmann::json;
 
 struct Forger {
-  // Reads the assignments and acks of agent_id, the agent it poses as, and the acks of its impostor
-  // (a result claiming to come from another agent is answered in that agent's partition).
+  // Speaks as agent_id, the agent it poses as, in its partition, and as a second agent, its impostor
+  // "<agent_id>-impostor", in that one's.
   Forger(int domain, const std::string& config, const std::string& agent_id)
       : participant(domain, config),
-        requests(participant),
-        results(participant),
+        requests(participant, wire::AgentPartition(agent_id)),
+        results(participant, wire::AgentPartition(agent_id)),
+        impostor_results(participant, wire::AgentPartition(agent_id + "-impostor")),
         assignments(participant, wire::AgentPartition(agent_id)),
         acks(participant, wire::AgentPartition(agent_id)),
         impostor_acks(participant, wire::AgentPartition(agent_id + "-impostor")),
@@ -41,6 +43,7 @@ struct Forger {
   wire::Participant participant;
   wire::Writer<wire::WorkRequestMsg> requests;
   wire::Writer<wire::TrialResultMsg> results;
+  wire::Writer<wire::TrialResultMsg> impostor_results;
   wire::Reader<wire::TrialAssignmentMsg> assignments;
   wire::Reader<wire::ResultAckMsg> acks;
   wire::Reader<wire::ResultAckMsg> impostor_acks;
@@ -92,8 +95,10 @@ wire::TrialResultMsg ValidResult(const std::string& agent_id, const wire::TrialA
   return result;
 }
 
-bool SendAndAwaitAck(Forger& forger, const wire::TrialResultMsg& result, double timeout_s, wire::ResultAckMsg* ack) {
-  if (!forger.results.Write(result).ok()) return false;
+// Sends result from the agent's own writer, or from the impostor's when by_impostor.
+bool SendAndAwaitAck(Forger& forger, const wire::TrialResultMsg& result, bool by_impostor, double timeout_s,
+                     wire::ResultAckMsg* ack) {
+  if (!(by_impostor ? forger.impostor_results : forger.results).Write(result).ok()) return false;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   while (std::chrono::steady_clock::now() < deadline) {
     forger.waitset.Wait(std::chrono::milliseconds(100));
@@ -183,34 +188,40 @@ int main(int argc, char** argv) {
   std::cout << json{{"step", "assignment"}, {"trial_id", assignment.trial_id}}.dump() << std::endl;
   (void)forger.acks.Take();  // discard any stale acks
 
-  std::vector<std::pair<std::string, wire::TrialResultMsg>> steps;
+  struct Step {
+    std::string name;
+    wire::TrialResultMsg result;
+    bool by_impostor = false;
+  };
+  std::vector<Step> steps;
   const wire::TrialResultMsg valid = ValidResult(agent_id, assignment);
   wire::TrialResultMsg forged = valid;
   forged.lease_token ^= 0x5a5a5a5aULL;
-  steps.emplace_back("wrong_lease_token", forged);
+  steps.push_back({"wrong_lease_token", forged});
   forged = valid;
   forged.trial_id = assignment.trial_id + 1000000;
-  steps.emplace_back("unknown_trial", forged);
+  steps.push_back({"unknown_trial", forged});
   forged = valid;
   forged.outcome.trace.z_m[forged.outcome.trace.z_m.size() / 2] = std::numeric_limits<double>::quiet_NaN();
-  steps.emplace_back("nan_in_trace", forged);
+  steps.push_back({"nan_in_trace", forged});
   forged = valid;
   gaitopt::Trace& trace = forged.outcome.trace;
   for (auto* values : {&trace.t_s, &trace.z_m, &trace.x_m, &trace.y_m}) values->resize(values->size() / 2);
-  steps.emplace_back("wrong_length", forged);
+  steps.push_back({"wrong_length", forged});
   forged = valid;
   forged.outcome.trace.sample_rate_hz *= 2.0;
-  steps.emplace_back("wrong_sample_rate", forged);
+  steps.push_back({"wrong_sample_rate", forged});
   forged = valid;
   forged.agent_id = agent_id + "-impostor";
-  steps.emplace_back("other_agents_trial", forged);
+  steps.push_back({"other_agents_trial", forged, /*by_impostor=*/true});  // the impostor learnt the lease
+  steps.push_back({"forged_agent_id", forged});  // the agent names the impostor as the sender
   if (then_valid) {
-    steps.emplace_back("valid", valid);
-    steps.emplace_back("duplicate", valid);
+    steps.push_back({"valid", valid});
+    steps.push_back({"duplicate", valid});
   }
-  for (const auto& [name, result] : steps) {
+  for (const auto& [name, result, by_impostor] : steps) {
     wire::ResultAckMsg ack;
-    if (!SendAndAwaitAck(forger, result, timeout_s, &ack)) {
+    if (!SendAndAwaitAck(forger, result, by_impostor, timeout_s, &ack)) {
       std::cerr << "forge_agent: no acknowledgement for " << name << "\n";
       return 1;
     }

@@ -1,5 +1,5 @@
 """Forged results (wrong lease token, unknown trial, NaN in the trace, wrong length, wrong sample rate,
-another agent's trial) are rejected with a reason and change nothing stored; the trial then completes
+another agent's trial, a result naming another agent than its sender) are rejected with a reason and change nothing stored; the trial then completes
 normally and a duplicate of its result is acknowledged again without changing anything."""
 
 import json
@@ -14,6 +14,7 @@ EXPECTED = {
     "wrong_length": "samples, expected",
     "wrong_sample_rate": "sample rate",
     "other_agents_trial": "belongs to agent forger",  # the owner named
+    "forged_agent_id": "but was sent by agent forger",
 }
 
 
@@ -56,7 +57,10 @@ def main(cluster):
     assert after[1] == before[1], "a forged result stored a trace"
     assert after[2] == before[2], "a forged result changed the study"
     rejected = cluster.query("SELECT detail FROM events WHERE kind = 'result_rejected'")
-    assert len(rejected) == len(EXPECTED), f"{len(rejected)} rejection events for {len(EXPECTED)} forgeries"
+    assert len(rejected) == len(EXPECTED) - 1, f"{len(rejected)} rejection events for {len(EXPECTED) - 1} forgeries"
+    forged_ids = cluster.query("SELECT agent_id, detail FROM events WHERE kind = 'forged_agent_id'")
+    assert forged_ids == [("forger-impostor", "trial result: it names agent forger-impostor but was sent by agent "
+                           "forger")], forged_ids
 
     # A second trial: the same forgeries, then a valid result that completes it, then its duplicate,
     # which is acknowledged again and changes nothing.
