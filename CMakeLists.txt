@@ -36,6 +36,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(CycloneDDS 0.10 REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(SQLite3 REQUIRED)
+find_package(OpenSSL 3 REQUIRED)  # reads the DDS Security identity certificate's subject
 find_package(CLI11 2.1 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(spdlog REQUIRED)

@@ -1,6 +1,7 @@
 #include "agent/agent_runtime.h"
 #include "gait/host.h"
 #include "gait/trial_limits.h"
+#include "idl/identity.h"
 
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -97,11 +98,20 @@ AgentRuntime::AgentRuntime(const AgentOptions& options, Body* body, std::unique_
       ack_waitset_(*participant_) {
   assignment_waitset_.Attach(assignment_reader_.condition());
   ack_waitset_.Attach(ack_reader_.condition());
+  // Under DDS Security the agent tells the server which certificate it runs as; the server checks it
+  // against the partition the agent's permissions let it speak in.
+  if (const std::string certificate = wire::IdentityCertificateProperty(*participant_); !certificate.empty()) {
+    if (Result<wire::Identity> identity = wire::ReadIdentity(certificate); identity.ok())
+      identity_ = *identity;
+    else
+      spdlog::warn("DDS Security identity: {}", identity.message());
+  }
 }
 
 void AgentRuntime::Announce(wire::AgentState state, std::uint64_t trial_id) {
   wire::AgentStatusMsg status{options_.agent_id, options_.kind, state, options_.study, trial_id,
-                              host_, static_cast<std::int32_t>(getpid()), GAITOPT_VERSION};
+                              host_, static_cast<std::int32_t>(getpid()), GAITOPT_VERSION,
+                              identity_.subject, identity_.not_after_unix_ms};
   if (Status written = status_writer_.Write(status); !written.ok()) spdlog::warn("{}", written.message());
 }
 

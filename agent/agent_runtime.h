@@ -14,6 +14,7 @@
 
 #include "gait/status.h"
 #include "idl/dds.h"
+#include "idl/identity.h"
 #include "idl/messages.h"
 #include "agent/body.h"
 #include "storage/outbox.h"
@@ -70,6 +71,7 @@ class AgentRuntime {
   std::unique_ptr<storage::Outbox> outbox_;
   std::string host_;
   std::shared_ptr<wire::Participant> participant_;
+  wire::Identity identity_;  // empty subject when unsecured
   wire::Writer<wire::AgentStatusMsg> status_writer_;
   wire::Writer<wire::WorkRequestMsg> request_writer_;
   wire::Writer<wire::TrialResultMsg> result_writer_;

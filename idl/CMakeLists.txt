@@ -1,10 +1,10 @@
 # The wire contract: idlc generates C types from gaitopt.idl; gaitopt_wire wraps them for C++.
 idlc_generate(TARGET gaitopt_wire_types FILES gaitopt.idl DEFAULT_EXTENSIBILITY final)
 gaitopt_cc_library(NAME gaitopt_wire
-  SRCS cdr.cc control_client.cc dds.cc messages.cc qos.cc
-  HDRS cdr.h control_client.h dds.h messages.h qos.h detail/cdr_stream.h
+  SRCS cdr.cc control_client.cc dds.cc identity.cc messages.cc qos.cc
+  HDRS cdr.h control_client.h dds.h identity.h messages.h qos.h detail/cdr_stream.h
   DEPS CycloneDDS::ddsc gaitopt_gait nlohmann_json::nlohmann_json
-  PRIVATE_DEPS gaitopt_wire_types gaitopt_json)
+  PRIVATE_DEPS gaitopt_wire_types gaitopt_json OpenSSL::Crypto)
 
 # ROS 2 interoperability (std_msgs, sensor_msgs, geometry_msgs as DDS types with ROS 2's names): idlc
 # generates C types from idl/ros2/*.idl into <build>/idl/ros2/; gaitopt_ros2 wraps them for C++.

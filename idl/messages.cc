@@ -63,10 +63,13 @@ struct Wire<AgentStatusMsg> {
     c->host = Borrow(m.host);
     c->pid = m.pid;
     c->version = Borrow(m.version);
+    c->identity = Borrow(m.identity);
+    c->identity_expires_unix_ms = m.identity_expires_unix_ms;
   }
   static AgentStatusMsg FromWire(const C& c) {
     return {Copy(c.agent_id), static_cast<AgentKind>(c.kind), static_cast<AgentState>(c.state), Copy(c.study),
-            c.trial_id,       Copy(c.host),                    c.pid,                             Copy(c.version)};
+            c.trial_id,       Copy(c.host),                    c.pid,                             Copy(c.version),
+            Copy(c.identity), c.identity_expires_unix_ms};
   }
 };
 

@@ -28,6 +28,8 @@ struct AgentStatusMsg {
   std::string host;
   std::int32_t pid = 0;
   std::string version;
+  std::string identity;  // the agent's DDS Security certificate subject; empty when unsecured
+  std::int64_t identity_expires_unix_ms = 0;
 };
 
 struct ServerPresenceMsg {

@@ -302,7 +302,10 @@ Result<json> AgentsJson(storage::ServerStore* store) {
                     {"current_trial", agent.current_trial},
                     {"connected", agent.connected},
                     {"first_seen_unix_ms", agent.first_seen_unix_ms},
-                    {"last_seen_unix_ms", agent.last_seen_unix_ms}});
+                    {"last_seen_unix_ms", agent.last_seen_unix_ms},
+                    {"identity", agent.identity},
+                    {"identity_expires_unix_ms", agent.identity_expires_unix_ms},
+                    {"authenticated", agent.authenticated}});
   return json{{"agents", list}};
 }
 

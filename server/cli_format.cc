@@ -216,11 +216,20 @@ std::string Trials(const json& answer, bool csv) {
 }
 
 std::string Agents(const json& answer) {
-  std::vector<std::vector<std::string>> rows = {{"ID", "KIND", "HOST", "PID", "STATE", "STUDY", "TRIAL", "CONNECTED", "LAST SEEN"}};
-  for (const json& agent : answer.at("agents"))
+  std::vector<std::vector<std::string>> rows = {
+      {"ID", "KIND", "HOST", "PID", "STATE", "STUDY", "TRIAL", "CONNECTED", "LAST SEEN", "IDENTITY", "EXPIRES"}};
+  for (const json& agent : answer.at("agents")) {
+    // An identity is shown only as the server authenticated it; a plain (unsecured) domain has none.
+    const bool authenticated = agent.value("authenticated", false);
+    const std::string identity = Text(agent.value("identity", json("")));
     rows.push_back({Text(agent.at("id")), Text(agent.at("kind")), Text(agent.at("host")), agent.at("pid").dump(),
                     Text(agent.at("state")), Text(agent.at("study")), agent.at("current_trial").dump(),
-                    agent.at("connected").get<bool>() ? "yes" : "no", Time(agent.at("last_seen_unix_ms"))});
+                    agent.at("connected").get<bool>() ? "yes" : "no", Time(agent.at("last_seen_unix_ms")),
+                    authenticated ? (identity.empty() ? "authenticated" : identity) : "unauthenticated",
+                    authenticated && agent.value("identity_expires_unix_ms", 0) > 0
+                        ? Time(agent.at("identity_expires_unix_ms"))
+                        : "-"});
+  }
   return rows.size() == 1 ? "no agents seen\n" : Table(rows);
 }
 

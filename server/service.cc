@@ -1,5 +1,6 @@
 #include "server/service.h"
 #include "gait/json_text.h"
+#include "idl/identity.h"
 
 #include <spdlog/spdlog.h>
 
@@ -64,6 +65,11 @@ Result<std::unique_ptr<Service>> Service::Start(const ServiceOptions& options) {
     return Status::Unavailable(error.what());
   }
   if (Status claimed = service->ClaimDomain(); !claimed.ok()) return claimed;
+  if (const std::string certificate = wire::IdentityCertificateProperty(service->participant_); !certificate.empty()) {
+    service->secured_ = true;
+    Result<wire::Identity> identity = wire::ReadIdentity(certificate);
+    spdlog::info("DDS Security on: serving as {}", identity.ok() ? identity->subject : identity.message());
+  }
   if (Status loaded = service->scheduler_.Load(NowUnixMs()); !loaded.ok()) return loaded;
   (void)service->store_->RecordEvent({0, NowUnixMs(), std::nullopt, std::nullopt, "", "server_started",
                                       "domain " + std::to_string(options.domain_id)});
@@ -179,7 +185,24 @@ void Service::OnAgentStatus() {
     }
     storage::AgentRow row{status.agent_id, wire::AgentKindName(status.kind), status.host, status.pid,
                           status.version,  wire::AgentStateName(status.state), status.study,
-                          static_cast<std::int64_t>(status.trial_id), true, now, now};
+                          static_cast<std::int64_t>(status.trial_id), true, now, now, "", 0, false};
+    if (secured_) {
+      // Governance lets only authenticated participants in, and their permissions the partition this
+      // status came from. The subject the agent reports is kept when it is the identity that deploy/pki
+      // grants this agent's partition: CN=<agent id>, or CN=<name> for the agents <name>-<k> of one process.
+      row.authenticated = true;
+      const std::string name = wire::CommonName(status.identity);
+      if (!name.empty() && (status.agent_id == name || status.agent_id.rfind(name + "-", 0) == 0)) {
+        row.identity = status.identity;
+        row.identity_expires_unix_ms = status.identity_expires_unix_ms;
+      } else if (forgeries_seen_.size() < kMaxForgeriesRecorded &&
+                 forgeries_seen_.insert("identity\n" + status.agent_id + "\n" + status.identity).second) {
+        spdlog::warn("agent {} reports the identity '{}', which is not the one its partition is granted to",
+                     status.agent_id, status.identity);
+        (void)store_->RecordEvent({0, now, std::nullopt, std::nullopt, status.agent_id, "identity_mismatch",
+                                   "reported '" + status.identity + "'"});
+      }
+    }
     if (Status stored = store_->UpsertAgent(row); !stored.ok()) spdlog::error("{}", stored.message());
     // The agent's own writers, before it asks for work, so they have matched its readers by then.
     for (const Status& prepared : {assignment_writers_.Prepare(status.agent_id), ack_writers_.Prepare(status.agent_id)})

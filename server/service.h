@@ -64,6 +64,7 @@ class Service {
   Scheduler scheduler_;
   wire::ServerPresenceMsg presence_;
   std::set<std::string> other_servers_;
+  bool secured_ = false;  // this server's participant runs DDS Security
   static constexpr std::size_t kMaxForgeriesRecorded = 4096;
   std::set<std::string> forgeries_seen_;
   wire::Participant participant_;

@@ -10,11 +10,13 @@ using detail::Statement;
 Status ServerStore::UpsertAgent(const AgentRow& agent) {
   return db_->Run(
       "INSERT INTO agents (id, kind, host, pid, version, state, study, current_trial, connected, "
-      "first_seen_unix_ms, last_seen_unix_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?10) "
+      "first_seen_unix_ms, last_seen_unix_ms, identity, identity_expires_unix_ms, authenticated) "
+      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?10, ?11, ?12, ?13) "
       "ON CONFLICT (id) DO UPDATE SET kind = ?2, host = ?3, pid = ?4, version = ?5, state = ?6, study = ?7, "
-      "current_trial = ?8, connected = ?9, last_seen_unix_ms = ?10",
+      "current_trial = ?8, connected = ?9, last_seen_unix_ms = ?10, identity = ?11, identity_expires_unix_ms = ?12, "
+      "authenticated = ?13",
       agent.id, agent.kind, agent.host, agent.pid, agent.version, agent.state, agent.study, agent.current_trial,
-      agent.connected, agent.last_seen_unix_ms);
+      agent.connected, agent.last_seen_unix_ms, agent.identity, agent.identity_expires_unix_ms, agent.authenticated);
 }
 
 Status ServerStore::MarkAgentDisconnected(const std::string& agent_id, std::int64_t now_unix_ms) {

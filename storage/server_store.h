@@ -96,6 +96,11 @@ struct AgentRow {
   bool connected = false;
   std::int64_t first_seen_unix_ms = 0;
   std::int64_t last_seen_unix_ms = 0;
+  // The DDS Security certificate subject the agent runs as and its expiry ("" and 0 when unsecured), and
+  // whether the server saw it through an authenticated, access-controlled participant.
+  std::string identity;
+  std::int64_t identity_expires_unix_ms = 0;
+  bool authenticated = false;
 };
 
 struct EventRow {

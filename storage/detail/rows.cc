@@ -119,8 +119,8 @@ Result<PosteriorRow> ReadPosterior(const Statement& r) {
 }
 
 Result<AgentRow> ReadAgent(const Statement& r) {
-  return AgentRow{r.Text(0), r.Text(1), r.Text(2), r.Int(3), r.Text(4), r.Text(5), r.Text(6), r.Int(7),
-                  r.Int(8) != 0, r.Int(9), r.Int(10)};
+  return AgentRow{r.Text(0),  r.Text(1), r.Text(2), r.Int(3),  r.Text(4),  r.Text(5),      r.Text(6),
+                  r.Int(7),   r.Int(8) != 0, r.Int(9), r.Int(10), r.Text(11), r.Int(12), r.Int(13) != 0};
 }
 
 Result<EventRow> ReadEvent(const Statement& r) {

@@ -25,7 +25,8 @@ inline constexpr const char* kCalibrationColumns =
 inline constexpr const char* kPosteriorColumns = "study_id, trial_count, hyperparameters_json, snapshot, created_unix_ms";
 
 inline constexpr const char* kAgentColumns =
-    "id, kind, host, pid, version, state, study, current_trial, connected, first_seen_unix_ms, last_seen_unix_ms";
+    "id, kind, host, pid, version, state, study, current_trial, connected, first_seen_unix_ms, last_seen_unix_ms, "
+    "identity, identity_expires_unix_ms, authenticated";
 
 inline constexpr const char* kEventColumns = "id, unix_ms, study_id, trial_id, agent_id, kind, detail";
 

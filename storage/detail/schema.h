@@ -101,6 +101,12 @@ CREATE TABLE calibrations (
 );
 CREATE INDEX calibrations_by_study ON calibrations (study_id);
 )sql",
+    // v3: the DDS Security identity each agent runs as.
+    R"sql(
+ALTER TABLE agents ADD COLUMN identity TEXT NOT NULL DEFAULT '';
+ALTER TABLE agents ADD COLUMN identity_expires_unix_ms INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE agents ADD COLUMN authenticated INTEGER NOT NULL DEFAULT 0;
+)sql",
 };
 
 inline constexpr const char* kOutboxMigrations[] = {

@@ -77,7 +77,8 @@ void WireSeeds(const fs::path& dir) {
     Write(dir, name, std::string(1, static_cast<char>(type)) + bytes);
   };
   put(0, "agent-status", wire::EncodeSample(wire::AgentStatusMsg{"sim-1", wire::AgentKind::kSim, wire::AgentState::kRunning,
-                                                                 "qrhex", 7, "host", 123, "0.1.0"}));
+                                                                 "qrhex", 7, "host", 123, "0.1.0",
+                                                                 "CN=sim,OU=sim,O=gaitopt-lab", 1798761600000}));
   put(1, "server-presence", wire::EncodeSample(wire::ServerPresenceMsg{"server-1", "host", 99, "/var/gaitopt.db", 1, "0.1.0"}));
   put(2, "work-request", wire::EncodeSample(wire::WorkRequestMsg{"sim-1", "qrhex", 3, wire::AgentKind::kSim}));
   wire::TrialAssignmentMsg assignment;

@@ -4,7 +4,9 @@
 // sent by that other agent, a result naming another agent than the one sending it) and, when asked, a
 // valid result and its duplicate. Prints one JSON line per step on stdout.
 // With --control VERB --body-file FILE it instead sends one control request with the file's bytes as its
-// body, as a hostile client could, and prints the server's reply.
+// body, as a hostile client could, and prints the server's reply. With --snoop AGENT it instead listens in
+// AGENT's partition, as an eavesdropper on another agent's work would, and prints the first assignment
+// it overhears.
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -150,6 +152,31 @@ int SendControl(const gaitopt::program::ProgramOptions& program, const std::stri
   return 1;
 }
 
+// Listens for assignments to agent_id; 0 after printing the first one, 1 when none came in time.
+int Snoop(const gaitopt::program::ProgramOptions& program, const std::string& agent_id, double timeout_s) {
+  wire::Participant participant(program.domain_id, program.dds_config);
+  wire::Reader<wire::TrialAssignmentMsg> assignments(participant, wire::AgentPartition(agent_id));
+  wire::WaitSet waitset(participant);
+  waitset.Attach(assignments.condition());
+  std::cout << json{{"step", "listening"}}.dump() << std::endl;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    waitset.Wait(std::chrono::milliseconds(100));
+    auto samples = assignments.Take();
+    if (!samples.ok()) return 1;
+    for (const auto& sample : *samples)
+      if (sample.valid_data && sample.msg.status == wire::AssignmentStatus::kRun) {
+        std::cout << json{{"step", "overheard"}, {"trial_id", sample.msg.trial_id},
+                          {"lease_token", sample.msg.lease_token}}
+                         .dump()
+                  << std::endl;
+        return 0;
+      }
+  }
+  std::cerr << "forge_agent: overheard no assignment of " << agent_id << "\n";
+  return 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -158,15 +185,17 @@ int main(int argc, char** argv) {
   std::string study, agent_id = "forger";
   bool then_valid = false;
   double timeout_s = 20.0;
-  std::string control_verb, body_file;
+  std::string control_verb, body_file, snoop;
   app.add_option("--study", study, "study to ask a trial of");
   app.add_option("--control", control_verb, "send one control request of this verb instead (with --body-file)");
   app.add_option("--body-file", body_file, "the control request's body, sent byte for byte");
   app.add_option("--agent-id", agent_id, "the agent id to pose as");
+  app.add_option("--snoop", snoop, "listen for this agent's assignments instead, and print the first");
   app.add_flag("--then-valid", then_valid, "after the forgeries, send a valid result and then the same again");
   app.add_option("--timeout", timeout_s, "seconds to wait for each answer");
   gaitopt::program::AddProgramOptions(app, &program);
   if (int status = gaitopt::program::ParseCommandLine(app, argc, argv); status >= 0) return status;
+  if (!snoop.empty()) return Snoop(program, snoop, timeout_s);
   if (!control_verb.empty()) {
     std::ifstream file(body_file, std::ios::binary);
     std::stringstream body;

@@ -63,7 +63,8 @@ class QueriesTest : public ::testing::Test {
     WorkDecision running = scheduler_->RequestWork("sim-c", "bound", 1, kStart_ms);
     ASSERT_EQ(running.status, WorkStatus::kRun) << running.reason;
     running_ = *running.trial;
-    storage::AgentRow agent{"sim-a", "sim", "lab-pc", 4242, "0.1.0", "idle", "bound", 0, true, kStart_ms, kStart_ms};
+    storage::AgentRow agent{"sim-a", "sim",     "lab-pc",  4242, "0.1.0", "idle", "bound", 0,
+                            true,    kStart_ms, kStart_ms, "CN=sim-a,OU=sim,O=gaitopt-lab", kStart_ms + 1000, true};
     ASSERT_TRUE(store_->UpsertAgent(agent).ok());
   }
 
@@ -197,7 +198,10 @@ TEST_F(QueriesTest, AgentsListsEveryField) {
   ASSERT_EQ(answer["agents"].size(), 1u);
   json& agent = answer["agents"][0];
   EXPECT_TRUE(HasKeys(agent, {"id", "kind", "host", "pid", "version", "state", "study", "current_trial", "connected",
-                              "first_seen_unix_ms", "last_seen_unix_ms"}));
+                              "first_seen_unix_ms", "last_seen_unix_ms", "identity", "identity_expires_unix_ms",
+                              "authenticated"}));
+  EXPECT_EQ(agent["identity"], "CN=sim-a,OU=sim,O=gaitopt-lab");
+  EXPECT_EQ(agent["authenticated"], true);
   EXPECT_EQ(agent["id"], "sim-a");
   EXPECT_EQ(agent["kind"], "sim");
   EXPECT_EQ(agent["pid"], 4242);

@@ -207,9 +207,12 @@ TEST_P(ServerStoreTest, ExtendLeasesReGracesATrialOnlyOnce) {
 }
 
 TEST_P(ServerStoreTest, AgentsAreUpsertedAndMarkedGone) {
-  AgentRow agent{"sim-a", "sim", "host", 42, "0.1.0", "idle", "bound", 0, true, 100, 100};
+  AgentRow agent{"sim-a", "sim", "host", 42, "0.1.0", "idle", "bound", 0, true, 100, 100, "", 0, false};
   ASSERT_TRUE(store_->UpsertAgent(agent).ok());
   agent.state = "running";
+  agent.identity = "CN=sim,OU=sim,O=gaitopt-lab";
+  agent.identity_expires_unix_ms = 5000;
+  agent.authenticated = true;
   agent.last_seen_unix_ms = 200;
   ASSERT_TRUE(store_->UpsertAgent(agent).ok());
   ASSERT_TRUE(store_->MarkAgentDisconnected("sim-a", 300).ok());
@@ -219,6 +222,9 @@ TEST_P(ServerStoreTest, AgentsAreUpsertedAndMarkedGone) {
   EXPECT_FALSE(agents->front().connected);
   EXPECT_EQ(agents->front().first_seen_unix_ms, 100);
   EXPECT_EQ(agents->front().last_seen_unix_ms, 300);
+  EXPECT_EQ(agents->front().identity, "CN=sim,OU=sim,O=gaitopt-lab");
+  EXPECT_EQ(agents->front().identity_expires_unix_ms, 5000);
+  EXPECT_TRUE(agents->front().authenticated);
 }
 
 // Tests that reopen the database need it on disk.
