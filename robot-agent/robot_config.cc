@@ -193,6 +193,9 @@ Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::st
   f.Number("mass_kg", 0.01, 1000.0, &config.mass_kg);
   f.Number("control_rate_hz", 10.0, 10000.0, &config.control_rate_hz);
   f.Integer("ros_domain_id", -1, 232, &config.ros_domain_id);
+  f.Text("ros_dds_config", &config.ros_dds_config);
+  if (!config.ros_dds_config.empty() && config.ros_domain_id < 0)
+    f.Fail("ros_dds_config needs a ros_domain_id of its own (one process configures a domain once)");
   if (const json* motors = f.Find("motors"); motors != nullptr) ReadMotors(*motors, &config.motors, &error);
   else f.Fail("motors is required");
   if (const json* mocap = f.Find("mocap"); mocap != nullptr) ReadMocap(*mocap, base_dir, &config.mocap, &error);

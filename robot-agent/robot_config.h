@@ -78,6 +78,9 @@ struct RobotConfig {
   double mass_kg = 4.225;
   double control_rate_hz = 1000.0;
   int ros_domain_id = -1;  // DDS domain of the drivers' ROS 2 topics; -1 = the same as gaitopt's
+  // The Cyclone config (URI) of the drivers' domain; empty = gaitopt's (--dds-config). Lets a robot agent
+  // secured on gaitopt's domain talk to unsecured ROS 2 drivers on a domain of their own.
+  std::string ros_dds_config;
   MotorConfig motors;
   MocapConfig mocap;
   StandConfig stand;

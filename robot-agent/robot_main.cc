@@ -98,8 +98,14 @@ int RunOnRobot(const RobotOptions& run, const robot::RobotConfig& config,
   try {
     auto participant = std::make_shared<wire::Participant>(program.domain_id, program.dds_config);
     std::shared_ptr<wire::Participant> drivers = participant;
+    if (!config.ros_dds_config.empty() && config.ros_domain_id == program.domain_id) {
+      std::cerr << "gaitopt-robot: the robot config's ros_dds_config needs a ros_domain_id other than --domain "
+                << program.domain_id << "\n";
+      return 2;
+    }
     if (config.ros_domain_id >= 0 && config.ros_domain_id != program.domain_id)
-      drivers = std::make_shared<wire::Participant>(config.ros_domain_id, program.dds_config);
+      drivers = std::make_shared<wire::Participant>(
+          config.ros_domain_id, config.ros_dds_config.empty() ? program.dds_config : config.ros_dds_config);
     robot::Ros2ControlBus motors(*drivers, config.motors);
     std::unique_ptr<robot::MocapSource> mocap;
     if (recording) mocap = std::make_unique<robot::CsvReplaySource>(std::move(*recording), config.mocap.csv_path);

@@ -40,10 +40,17 @@ Result<std::unique_ptr<ServerStore>> ServerStore::Open(const std::string& path, 
   if (!db.ok()) return db.status();
   std::unique_ptr<ServerStore> store(new ServerStore(std::move(db).value()));
   const bool read_only = mode == OpenMode::kReadOnly;
-  if (Status configured = detail::ConfigureConnection(store->db_.get(), read_only); !configured.ok()) return configured;
+  // Damage can show as early as reading the schema (when it spans more than the first page).
+  const auto damaged = [&path](const Status& status) {
+    return status.code() == StatusCode::kCorruption ? Status::Corruption("database " + path + " is damaged: " +
+                                                                         status.message())
+                                                    : status;
+  };
+  if (Status configured = detail::ConfigureConnection(store->db_.get(), read_only); !configured.ok())
+    return damaged(configured);
   Result<int> version = detail::ApplyMigrations(store->db_.get(), detail::kServerMigrations,
                                                 static_cast<int>(std::size(detail::kServerMigrations)), read_only);
-  if (!version.ok()) return version.status();
+  if (!version.ok()) return damaged(version.status());
   store->schema_version_ = *version;
   if (!read_only) {
     // A damaged file is refused rather than served: what the server would write into it could be lost too.

@@ -23,7 +23,7 @@ namespace detail {
 class Database;
 }
 
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 enum class TrialState { kIssued, kCompleted, kFailed, kAbandoned };
 const char* TrialStateName(TrialState state);  // "issued", "completed", "failed", "abandoned"

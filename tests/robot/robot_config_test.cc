@@ -81,6 +81,16 @@ TEST(RobotConfig, ErrorsNameTheField) {
   EXPECT_NE(ErrorOf(With(R"("stand": {"ramp_s": "slow"})")).find("stand.ramp_s must be a number"), std::string::npos);
   EXPECT_NE(ErrorOf(With(R"("trace": {"max_gap_s": -1})")).find("trace.max_gap_s must be in [0, 5]"),
             std::string::npos);
+  EXPECT_NE(ErrorOf(With(R"("ros_dds_config": "file:///etc/ros.xml")")).find("ros_dds_config needs a ros_domain_id"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(With(R"("ros_dds_config": 7)")).find("ros_dds_config must be a string"), std::string::npos);
+}
+
+TEST(RobotConfig, DriversMayHaveADomainAndConfigOfTheirOwn) {
+  Result<RobotConfig> config = ParseRobotConfig(With(R"("ros_domain_id": 42, "ros_dds_config": "file:///etc/ros.xml")"));
+  ASSERT_TRUE(config.ok()) << config.message();
+  EXPECT_EQ(config->ros_domain_id, 42);
+  EXPECT_EQ(config->ros_dds_config, "file:///etc/ros.xml");
 }
 
 TEST(RobotConfig, RelativeCsvPathIsTakenFromTheConfigsFolder) {
