@@ -66,7 +66,7 @@ std::size_t FirstSettledIndex(const Trace& trace, double settle_s) {
 
 // Z = |FFT(z - mean z)| (eq. 2), bins 0..n/2; bin k lies at k * fs / n Hz. The mean is removed so the DC
 // bin does not dominate; the windows never reach bin 0 anyway because f < w.
-std::vector<double> HeightSpectrum(const std::vector<double>& z_m, std::size_t first) {
+std::vector<double> MagnitudeSpectrum(const std::vector<double>& z_m, std::size_t first) {
   std::vector<double> centred(z_m.begin() + static_cast<std::ptrdiff_t>(first), z_m.end());
   const double mean = std::accumulate(centred.begin(), centred.end(), 0.0) / static_cast<double>(centred.size());
   for (double& z : centred) z -= mean;
@@ -81,22 +81,17 @@ std::vector<double> HeightSpectrum(const std::vector<double>& z_m, std::size_t f
   return magnitude;
 }
 
-struct HarmonicSum {
-  double score = 0.0;
-  int used = 0;
-};
-
 // One term of eq. 2: max over mean of Z on the closed window [low_hz, high_hz]. A window of zeros is a
 // flat spectrum, whose maximum equals its mean, so it contributes 1 rather than 0/0.
-Result<double> WindowContribution(const std::vector<double>& magnitude, std::size_t sample_count, double fs,
-                                  double low_hz, double high_hz) {
-  double peak = 0.0;
+Result<HarmonicWindow> Window(const std::vector<double>& magnitude, std::size_t sample_count, double fs, int n,
+                              double low_hz, double high_hz) {
+  HarmonicWindow window{n, low_hz, high_hz, 0.0, 0.0, 0.0};
   double sum = 0.0;
   std::size_t bins = 0;
   for (std::size_t k = 0; k < magnitude.size(); ++k) {
-    const double bin_hz = static_cast<double>(k) * fs / static_cast<double>(sample_count);
-    if (bin_hz < low_hz || bin_hz > high_hz) continue;
-    peak = std::max(peak, magnitude[k]);
+    const double at_hz = static_cast<double>(k) * fs / static_cast<double>(sample_count);
+    if (at_hz < low_hz || at_hz > high_hz) continue;
+    window.peak = std::max(window.peak, magnitude[k]);
     sum += magnitude[k];
     ++bins;
   }
@@ -104,29 +99,29 @@ Result<double> WindowContribution(const std::vector<double>& magnitude, std::siz
     return Status::InvalidArgument(Message("trace too short for window_hz: no FFT bin in [", low_hz, ", ", high_hz,
                                  "] Hz (bin spacing ", fs / static_cast<double>(sample_count), " Hz)"));
   }
-  if (sum == 0.0) return 1.0;
-  return peak / (sum / static_cast<double>(bins));
+  window.mean = sum / static_cast<double>(bins);
+  window.contribution = sum == 0.0 ? 1.0 : window.peak / window.mean;
+  return window;
 }
 
-// S of eq. 2, summed over harmonics n = 1..N whose window [n*w - f, n*w + f] lies below Nyquist.
-Result<HarmonicSum> HarmonicScore(const std::vector<double>& magnitude, std::size_t sample_count, double fs,
-                                  double frequency_hz, const CostSettings& settings) {
+// The windows of S (eq. 2), harmonics n = 1..N whose window [n*w - f, n*w + f] lies below Nyquist.
+Result<std::vector<HarmonicWindow>> HarmonicWindows(const std::vector<double>& magnitude, std::size_t sample_count,
+                                                    double fs, double frequency_hz, const CostSettings& settings) {
   const double nyquist_hz = fs / 2.0;
-  HarmonicSum sum;
+  std::vector<HarmonicWindow> windows;
   for (int n = 1; n <= settings.harmonics; ++n) {
     const double centre_hz = n * frequency_hz;
     if (centre_hz + settings.window_hz > nyquist_hz) break;
-    Result<double> term =
-        WindowContribution(magnitude, sample_count, fs, centre_hz - settings.window_hz, centre_hz + settings.window_hz);
-    if (!term.ok()) return term.status();
-    sum.score += *term;
-    ++sum.used;
+    Result<HarmonicWindow> window =
+        Window(magnitude, sample_count, fs, n, centre_hz - settings.window_hz, centre_hz + settings.window_hz);
+    if (!window.ok()) return window.status();
+    windows.push_back(*window);
   }
-  if (sum.used == 0) {
+  if (windows.empty()) {
     return Status::InvalidArgument(Message("sample_rate_hz ", fs, " too low: the first harmonic window reaches ",
                                  frequency_hz + settings.window_hz, " Hz, above Nyquist ", nyquist_hz, " Hz"));
   }
-  return sum;
+  return windows;
 }
 
 // mu of eq. 3: net planar displacement over elapsed time, so a gait that wanders sideways or turns
@@ -158,28 +153,37 @@ bool CostSettings::Valid(double frequency_hz, std::string* why) const {
   return true;
 }
 
-Result<GaitMetrics> ScoreTrace(const Trace& trace, double frequency_hz, const CostSettings& settings) {
+Result<HeightSpectrum> SpectrumOfTrace(const Trace& trace, double frequency_hz, const CostSettings& settings) {
   if (!std::isfinite(frequency_hz) || frequency_hz <= 0.0)
     return Status::InvalidArgument(Message("frequency_hz must be positive and finite, got ", frequency_hz));
   if (std::string why; !settings.Valid(frequency_hz, &why)) return Status::InvalidArgument("cost settings: " + why);
   if (Status status = CheckTrace(trace); !status.ok()) return status;
 
-  const std::size_t first = FirstSettledIndex(trace, settings.settle_s);
-  const std::size_t settled = trace.t_s.size() - first;
+  HeightSpectrum spectrum;
+  spectrum.first_settled = FirstSettledIndex(trace, settings.settle_s);
+  const std::size_t settled = trace.t_s.size() - spectrum.first_settled;
   if (settled < kMinSettledSamples) {
     return Status::InvalidArgument(Message("trace too short: ", settled, " samples at or after settle_s = ", settings.settle_s,
                                  " s, need at least ", kMinSettledSamples));
   }
+  spectrum.bin_hz = trace.sample_rate_hz / static_cast<double>(settled);
+  spectrum.magnitude = MagnitudeSpectrum(trace.z_m, spectrum.first_settled);
+  Result<std::vector<HarmonicWindow>> windows =
+      HarmonicWindows(spectrum.magnitude, settled, trace.sample_rate_hz, frequency_hz, settings);
+  if (!windows.ok()) return windows.status();
+  spectrum.windows = std::move(windows).value();
+  return spectrum;
+}
 
-  const std::vector<double> magnitude = HeightSpectrum(trace.z_m, first);
-  Result<HarmonicSum> harmonic = HarmonicScore(magnitude, settled, trace.sample_rate_hz, frequency_hz, settings);
-  if (!harmonic.ok()) return harmonic.status();
-  Result<double> speed = MeanGroundSpeed(trace, first);
+Result<GaitMetrics> ScoreTrace(const Trace& trace, double frequency_hz, const CostSettings& settings) {
+  Result<HeightSpectrum> spectrum = SpectrumOfTrace(trace, frequency_hz, settings);
+  if (!spectrum.ok()) return spectrum.status();
+  Result<double> speed = MeanGroundSpeed(trace, spectrum->first_settled);
   if (!speed.ok()) return speed.status();
 
   GaitMetrics metrics;
-  metrics.harmonic_score = harmonic->score;
-  metrics.harmonics_used = harmonic->used;
+  for (const HarmonicWindow& window : spectrum->windows) metrics.harmonic_score += window.contribution;
+  metrics.harmonics_used = static_cast<int>(spectrum->windows.size());
   metrics.speed_mps = *speed;
   // Eq. 3 (the paper prints H for S) and eq. 4.
   metrics.reward = (1.0 - settings.alpha) * metrics.speed_mps + settings.alpha * metrics.harmonic_score;

@@ -15,8 +15,10 @@
 //   may be called from any thread.
 #pragma once
 
+#include <cstddef>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "gait/status.h"
 #include "gait/trace.h"
@@ -40,6 +42,29 @@ struct GaitMetrics {
   double cost = 0.0;            // C = -R (eq. 4)
   int harmonics_used = 0;       // how many harmonics fitted below Nyquist
 };
+
+// One harmonic's window of eq. 2: the bins in [low_hz, high_hz] around n * frequency, their maximum and
+// mean magnitude, and the term max/mean it adds to S (1 for a window of zeros).
+struct HarmonicWindow {
+  int n = 0;
+  double low_hz = 0.0;
+  double high_hz = 0.0;
+  double peak = 0.0;
+  double mean = 0.0;
+  double contribution = 0.0;
+};
+
+// What S is computed from: Z at bins k * bin_hz (k = 0..n/2) of the settled samples, and each window used.
+struct HeightSpectrum {
+  double bin_hz = 0.0;
+  std::vector<double> magnitude;
+  std::vector<HarmonicWindow> windows;
+  std::size_t first_settled = 0;  // index of the first sample at or after settle_s
+};
+
+// The height spectrum and harmonic windows of a trace, with the same checks and failures as ScoreTrace
+// (which scores exactly this spectrum). For plots of the cost (the paper's Figs. 3 and 5).
+Result<HeightSpectrum> SpectrumOfTrace(const Trace& trace, double frequency_hz, const CostSettings& settings);
 
 // Scores a trace of a gait driven at frequency_hz. Fails with a reason when the trace is empty, has
 // mismatched lengths, non-finite samples, too few samples after settle_s, or no FFT bin in a window.

@@ -23,7 +23,7 @@ const char* AgentStateName(AgentState state) {
 
 bool IsQueryVerb(const std::string& verb) {
   static const char* const kQueries[] = {"study.list", "study.show", "trials", "best", "posterior",
-                                         "regret",     "agents",     "events", "ping"};
+                                         "regret",     "agents",     "events", "ping", "trace"};
   for (const char* query : kQueries)
     if (verb == query) return true;
   return false;

@@ -52,6 +52,7 @@ json TrialJson(const TrialRow& trial, const std::vector<std::string>& names) {
   row["distance_m"] = has ? json(m.distance_m) : json(nullptr);
   row["energy_j"] = Optional(m.energy_j);
   row["specific_resistance"] = Optional(m.specific_resistance);
+  row["timing_jitter_s"] = has ? json(m.timing_jitter_s) : json(nullptr);
   return row;
 }
 
@@ -307,6 +308,42 @@ Result<json> AgentsJson(storage::ServerStore* store) {
                     {"identity_expires_unix_ms", agent.identity_expires_unix_ms},
                     {"authenticated", agent.authenticated}});
   return json{{"agents", list}};
+}
+
+Result<json> TraceJson(storage::ServerStore* store, std::int64_t trial_id) {
+  Result<std::optional<TrialRow>> trial = store->FindTrial(trial_id);
+  if (!trial.ok()) return trial.status();
+  if (!trial->has_value()) return Status::NotFound("no trial " + std::to_string(trial_id));
+  Result<std::optional<storage::StudyRow>> study = store->FindStudyById((*trial)->study_id);
+  if (!study.ok()) return study.status();
+  if (!study->has_value()) return Status::Corruption("trial " + std::to_string(trial_id) + " belongs to no study");
+  Result<std::optional<Trace>> trace = store->LoadTrace(trial_id);
+  if (!trace.ok()) return trace.status();
+  if (!trace->has_value())
+    return Status::NotFound("trial " + std::to_string(trial_id) + " has no stored trace (it is " +
+                            storage::TrialStateName((*trial)->state) + ")");
+  Result<StudyConfig> config = ParseStudy((*study)->config_json);
+  if (!config.ok()) return Status::Corruption("study '" + (*study)->name + "': stored config: " + config.message());
+  const BuehlerGait gait = config->GaitAt((*trial)->parameters);
+  const Trace& samples = **trace;
+  return json{{"study", (*study)->name},
+              {"parameter_names", config->ParameterNames()},
+              {"trial", TrialJson(**trial, ParameterNames(**study))},
+              {"gait", {{"frequency_hz", gait.frequency_hz},
+                        {"duty", gait.duty},
+                        {"sweep_rad", gait.sweep_rad},
+                        {"offset_rad", gait.offset_rad},
+                        {"leg_phase_rad", gait.leg_phase_rad}}},
+              {"cost_settings", {{"alpha", config->cost.alpha},
+                                 {"harmonics", config->cost.harmonics},
+                                 {"window_hz", config->cost.window_hz},
+                                 {"settle_s", config->cost.settle_s}}},
+              {"trace", {{"sample_rate_hz", samples.sample_rate_hz},
+                         {"samples", samples.t_s.size()},
+                         {"t_s", samples.t_s},
+                         {"z_m", samples.z_m},
+                         {"x_m", samples.x_m},
+                         {"y_m", samples.y_m}}}};
 }
 
 Result<json> EventsJson(storage::ServerStore* store, const std::string& name) {

@@ -33,6 +33,11 @@ Result<nlohmann::json> PosteriorJson(storage::ServerStore* store, const std::str
 // {"agents": [ {id, kind, host, pid, version, state, study, current_trial, connected, first_seen_unix_ms,
 // last_seen_unix_ms}, ... ]}
 Result<nlohmann::json> AgentsJson(storage::ServerStore* store);
+// One trial's stored samples and what its plots need: {"study": name, "parameter_names": [space order],
+// "trial": trial, "gait": {frequency_hz, duty, sweep_rad, offset_rad, leg_phase_rad}, "cost_settings":
+// {alpha, harmonics, window_hz, settle_s}, "trace": {sample_rate_hz, samples, t_s, z_m, x_m, y_m}}.
+// NotFound for an unknown trial or one without a trace (not completed).
+Result<nlohmann::json> TraceJson(storage::ServerStore* store, std::int64_t trial_id);
 // {"study": name|null, "events": [ {id, unix_ms, study_id, trial_id, agent_id, kind, detail}, ... ]}
 Result<nlohmann::json> EventsJson(storage::ServerStore* store, const std::string& name);
 

@@ -15,4 +15,4 @@ gaitopt_cc_binary(NAME gaitopt-server
 
 gaitopt_cc_binary(NAME gaitopt
   SRCS cli_main.cc
-  DEPS gaitopt_server_core gaitopt_wire gaitopt_json gaitopt_program)
+  DEPS gaitopt_server_core gaitopt_wire gaitopt_json gaitopt_program gaitopt_plot)

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "idl/control_client.h"
+#include "plot/plots.h"
 #include "program/program.h"
 #include "gait/json_text.h"
 #include "server/cli_format.h"
@@ -61,8 +62,14 @@ struct Command {
   CLI::App* agents = nullptr;
   CLI::App* events = nullptr;
   CLI::App* regret = nullptr;
+  CLI::App* trace = nullptr;
+  CLI::App* plot = nullptr;
+  CLI::App* plot_trace = nullptr;
+  CLI::App* plot_fft = nullptr;
+  CLI::App* plot_history = nullptr;
   CLI::Option* reference_option = nullptr;  // regret's --reference-cost
-  std::string study_file, name;
+  std::string study_file, name, output;
+  std::int64_t trial_id = 0, compare_id = 0;
   double reference_cost = 0.0;
   int min_trials = 1;
   std::vector<std::string> against;
@@ -111,6 +118,30 @@ void AddRegretCommand(CLI::App& app, Command* command) {
                      "studies of the same robot and space whose trials join the best-mean pool");
 }
 
+// `trace` (one trial's samples) and `plot` with its kinds.
+void AddTraceAndPlotCommands(CLI::App& app, CliOptions* cli, Command* command) {
+  command->trace = app.add_subcommand("trace", "one trial's stored samples (t_s, z_m, x_m, y_m), as CSV or --json");
+  command->trace->add_option("TRIAL_ID", command->trial_id, "trial id (see `gaitopt trials`)")->required()->check(CLI::PositiveNumber);
+  command->trace->add_flag("--csv", cli->csv_output, "print CSV (the default)");
+  command->plot = app.add_subcommand("plot", "write a plot as SVG: trace, fft or history")->require_subcommand(1);
+  const auto output = [command](CLI::App* sub) {
+    sub->add_option("-o,--output", command->output, "the SVG file to write (default: named after what it shows)");
+  };
+  command->plot_trace = command->plot->add_subcommand("trace", "z(t), x(t) and y(t) of a trial, settle time marked");
+  command->plot_trace->add_option("TRIAL_ID", command->trial_id, "trial id")->required()->check(CLI::PositiveNumber);
+  output(command->plot_trace);
+  command->plot_fft = command->plot->add_subcommand(
+      "fft", "a trial's height spectrum with the harmonic windows of the cost shaded and scored");
+  command->plot_fft->add_option("TRIAL_ID", command->trial_id, "trial id")->required()->check(CLI::PositiveNumber);
+  command->plot_fft->add_option("--compare", command->compare_id, "overlay this trial's spectrum")
+      ->check(CLI::PositiveNumber);
+  output(command->plot_fft);
+  command->plot_history = command->plot->add_subcommand(
+      "history", "a study's cost per trial, the best so far, and failed trials");
+  command->plot_history->add_option("NAME", command->name, "study name")->required();
+  output(command->plot_history);
+}
+
 // The whole command line: the options every subcommand takes, then the subcommands, which take them too.
 void AddCommandLine(CLI::App& app, gaitopt::program::ProgramOptions* program, CliOptions* cli, Command* command) {
   app.require_subcommand(1);
@@ -121,8 +152,10 @@ void AddCommandLine(CLI::App& app, gaitopt::program::ProgramOptions* program, Cl
   AddStudyCommands(app, command);
   AddHistoryCommands(app, cli, command);
   AddRegretCommand(app, command);
+  AddTraceAndPlotCommands(app, cli, command);
   for (CLI::App* sub : {command->study, command->create, command->list, command->show, command->trials, command->best,
-                        command->posterior, command->agents, command->events, command->regret})
+                        command->posterior, command->agents, command->events, command->regret, command->trace,
+                        command->plot, command->plot_trace, command->plot_fft, command->plot_history})
     sub->fallthrough();
 }
 
@@ -131,6 +164,8 @@ struct Request {
   std::string verb;
   json body = json::object();
 };
+
+std::string TraceCsv(const json& answer);
 
 // The request for the subcommand given on the parsed command line app. Fails when the study file of
 // `study create` cannot be read.
@@ -148,6 +183,11 @@ Result<Request> RequestOf(const CLI::App& app, const Command& command, const Cli
     if (!file.ok()) return file.status();
     request.verb = "study.create";
     body = {{"study", *file}};
+  } else if (*command.trace || *command.plot_trace || *command.plot_fft) {
+    request.verb = "trace";
+    body = {{"trial_id", command.trial_id}};
+  } else if (*command.plot_history) {
+    request.verb = "trials";
   } else if (*command.list) {
     request.verb = "study.list";
   } else if (*command.show) {
@@ -175,9 +215,74 @@ int AskAndPrint(const gaitopt::program::ProgramOptions& program, const CliOption
     }
     if (cli.json_output) {
       std::cout << answer->dump(2) << "\n";
+    } else if (request.verb == "trace") {
+      std::cout << TraceCsv(*answer);
     } else {
       std::cout << gaitopt::server::FormatAnswer(request.verb, *answer, cli.csv_output);
     }
+  } catch (const std::exception& error) {
+    std::cerr << "gaitopt: " << error.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+// One trial's samples as CSV, every stored digit kept (17 significant digits round-trip a double).
+std::string TraceCsv(const json& answer) {
+  const json& trace = answer.at("trace");
+  std::ostringstream out;
+  out << "t_s,z_m,x_m,y_m\n";
+  char line[128];
+  for (std::size_t i = 0; i < trace.at("t_s").size(); ++i) {
+    std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g,%.17g\n", trace.at("t_s")[i].get<double>(),
+                  trace.at("z_m")[i].get<double>(), trace.at("x_m")[i].get<double>(), trace.at("y_m")[i].get<double>());
+    out << line;
+  }
+  return out.str();
+}
+
+// Asks for the plot's data, draws it and writes the SVG; returns the exit status.
+int WritePlot(const gaitopt::program::ProgramOptions& program, const CliOptions& cli, const Command& command,
+              const Request& request) {
+  try {
+    Result<json> answer = Ask(program, cli, request.verb, request.body);
+    if (!answer.ok()) {
+      std::cerr << "gaitopt: " << answer.message() << "\n";
+      return 1;
+    }
+    Result<gaitopt::plot::Figure> figure = Status::Internal("no plot");
+    std::string name;
+    if (*command.plot_trace) {
+      figure = gaitopt::plot::TraceFigure(*answer);
+      name = "trial-" + std::to_string(command.trial_id) + "-trace.svg";
+    } else if (*command.plot_fft && command.compare_id > 0) {
+      Result<json> other = Ask(program, cli, "trace", json{{"trial_id", command.compare_id}});
+      if (!other.ok()) {
+        std::cerr << "gaitopt: " << other.message() << "\n";
+        return 1;
+      }
+      figure = gaitopt::plot::FftFigure(*answer, &*other);
+      name = "trial-" + std::to_string(command.trial_id) + "-vs-" + std::to_string(command.compare_id) + "-fft.svg";
+    } else if (*command.plot_fft) {
+      figure = gaitopt::plot::FftFigure(*answer);
+      name = "trial-" + std::to_string(command.trial_id) + "-fft.svg";
+    } else {
+      figure = gaitopt::plot::HistoryFigure(*answer);
+      name = command.name + "-history.svg";
+    }
+    if (!figure.ok()) {
+      std::cerr << "gaitopt: " << figure.message() << "\n";
+      return 1;
+    }
+    const std::string path = command.output.empty() ? name : command.output;
+    std::ofstream file(path, std::ios::binary | std::ios::trunc);
+    file << gaitopt::plot::RenderSvg(*figure);
+    file.close();
+    if (!file) {
+      std::cerr << "gaitopt: cannot write " << path << "\n";
+      return 1;
+    }
+    std::cout << "wrote " << path << "\n";
   } catch (const std::exception& error) {
     std::cerr << "gaitopt: " << error.what() << "\n";
     return 1;
@@ -201,5 +306,6 @@ int main(int argc, char** argv) {
     std::cerr << "gaitopt: " << request.message() << "\n";
     return 1;
   }
+  if (*command.plot) return WritePlot(program, cli, command, *request);
   return AskAndPrint(program, cli, *request);
 }

@@ -325,6 +325,16 @@ void Service::Answer(const wire::ControlRequestMsg& request, bool admin) {
   wire::ControlReplyMsg reply{request.client_id, request.request_id, answer.ok(), answer.message(),
                               answer.ok() ? "" : std::string(StatusCodeName(answer.code())),
                               answer.ok() ? answer->dump() : ""};
+  if (reply.body_json.size() > kMaxReplyBytes) {
+    // Beyond what a DDS sample may carry (deploy/dds MaxSampleSize); the database file has it all.
+    const Status too_big = Status::FailedPrecondition(
+        request.verb + ": the answer is " + std::to_string(reply.body_json.size() >> 20) +
+        " MiB, more than a reply carries; read it from the database file with --db");
+    reply.ok = false;
+    reply.error = too_big.message();
+    reply.error_code = StatusCodeName(too_big.code());
+    reply.body_json.clear();
+  }
   if (Status written = reply_writer_.Write(reply); !written.ok())
     spdlog::error("reply to {}: {}", request.client_id, written.message());
 }

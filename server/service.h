@@ -66,6 +66,7 @@ class Service {
   std::set<std::string> other_servers_;
   bool secured_ = false;  // this server's participant runs DDS Security
   static constexpr std::size_t kMaxForgeriesRecorded = 4096;
+  static constexpr std::size_t kMaxReplyBytes = std::size_t{40} << 20;  // under the configs' 48 MiB samples
   std::set<std::string> forgeries_seen_;
   wire::Participant participant_;
   wire::Writer<wire::ServerPresenceMsg> presence_writer_;

@@ -3,6 +3,10 @@
 add_executable(forge_agent forge_agent.cc)
 target_link_libraries(forge_agent PRIVATE gaitopt_wire gaitopt_program nlohmann_json::nlohmann_json)
 
+# Debian's interpreter, whose numpy the tests use as their reference, wherever another python3 is first on PATH.
+if(EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 
 function(gaitopt_integration_test name domain)
@@ -34,6 +38,7 @@ gaitopt_integration_test(chaos 117)
 gaitopt_integration_test(stalled_server 118)
 gaitopt_integration_test(secured 119)
 gaitopt_integration_test(secured_capture 122)
+gaitopt_integration_test(plots 127)
 gaitopt_integration_test(secured_robot 123)  # and ROS 2 domain 126
 set_tests_properties(integration.secured_robot PROPERTIES RUN_SERIAL TRUE)
 set_tests_properties(integration.secured_capture PROPERTIES SKIP_RETURN_CODE 77)

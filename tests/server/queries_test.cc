@@ -35,7 +35,8 @@ const std::string kStudy = R"({"name": "bound", "algorithm": {"name": "random", 
 const std::vector<std::string> kTrialKeys = {"id",          "seq",          "state",           "agent_id",
                                              "parameters",  "issued_unix_ms", "finished_unix_ms", "retry_of",
                                              "reason",      "cost",         "speed_mps",       "harmonic_score",
-                                             "reward",      "distance_m",   "energy_j",        "specific_resistance"};
+                                             "reward",      "distance_m",   "energy_j",        "specific_resistance",
+                                             "timing_jitter_s"};
 
 ::testing::AssertionResult HasKeys(const json& object, const std::vector<std::string>& keys) {
   if (!object.is_object()) return ::testing::AssertionFailure() << "not an object: " << object.dump();
@@ -206,6 +207,30 @@ TEST_F(QueriesTest, AgentsListsEveryField) {
   EXPECT_EQ(agent["kind"], "sim");
   EXPECT_EQ(agent["pid"], 4242);
   EXPECT_EQ(agent["connected"], true);
+}
+
+TEST_F(QueriesTest, TraceGivesTheStoredSamplesAndWhatItsPlotsNeed) {
+  json answer = Ask("trace", json{{"trial_id", fast_.id}}.dump());
+  EXPECT_TRUE(HasKeys(answer, {"study", "parameter_names", "trial", "gait", "cost_settings", "trace"}));
+  EXPECT_EQ(answer["study"], "bound");
+  EXPECT_EQ(answer["parameter_names"], json({"duty", "sweep_rad"}));
+  EXPECT_EQ(answer["trial"]["id"], fast_.id);
+  EXPECT_EQ(answer["gait"]["frequency_hz"], 3.4);
+  EXPECT_EQ(answer["cost_settings"]["settle_s"], 2.0);
+  Result<std::optional<Trace>> stored = store_->LoadTrace(fast_.id);
+  ASSERT_TRUE(stored.ok() && stored->has_value());
+  EXPECT_EQ(answer["trace"]["samples"], 1000);
+  EXPECT_EQ(answer["trace"]["z_m"].get<std::vector<double>>(), (*stored)->z_m);
+  EXPECT_EQ(answer["trace"]["x_m"].get<std::vector<double>>(), (*stored)->x_m);
+}
+
+TEST_F(QueriesTest, TraceRefusesUnknownTrialsTrialsWithoutATraceAndBadIds) {
+  EXPECT_EQ(Refusal("trace", R"({"trial_id": 999})"), "no trial 999");
+  EXPECT_EQ(Refusal("trace", json{{"trial_id", running_.id}}.dump()),
+            "trial " + std::to_string(running_.id) + " has no stored trace (it is issued)");
+  EXPECT_EQ(Refusal("trace", R"({"trial_id": "7"})"), "trace: trial_id must be an integer >= 1");
+  EXPECT_EQ(Refusal("trace", R"({})"), "trace: trial_id must be an integer >= 1");
+  EXPECT_EQ(Refusal("trace", R"({"trial_id": 0})"), "trace: trial_id must be an integer >= 1");
 }
 
 TEST_F(QueriesTest, EventsOfAStudyHaveTheDocumentedKeys) {

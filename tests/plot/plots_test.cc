@@ -1,0 +1,140 @@
+// The SVG renderer and the figures built from control-verb answers: axis transforms that map back to
+// the data, round ticks, escaping, failed trials marked, and errors that name what an answer lacks.
+#include "plot/plots.h"
+#include "plot/svg.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <regex>
+#include <string>
+#include <vector>
+
+namespace gaitopt::plot {
+namespace {
+
+using nlohmann::json;
+
+double Attribute(const std::string& svg, const std::string& name) {
+  std::smatch match;
+  EXPECT_TRUE(std::regex_search(svg, match, std::regex(name + "=\"([^\"]+)\""))) << name;
+  return std::stod(match[1]);
+}
+
+TEST(NiceTicks, AreRoundNumbersInsideTheRange) {
+  EXPECT_EQ(NiceTicks(0.0, 1.0), (std::vector<double>{0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0}));
+  const std::vector<double> ticks = NiceTicks(-7.3, -2.1);
+  ASSERT_FALSE(ticks.empty());
+  EXPECT_DOUBLE_EQ(ticks.front(), -7.0);
+  EXPECT_DOUBLE_EQ(ticks.back(), -3.0);
+  EXPECT_TRUE(NiceTicks(1.0, 1.0).empty());
+  EXPECT_TRUE(NiceTicks(0.0, NAN).empty());
+}
+
+TEST(Svg, TextIsEscapedAndNumbersAreShort) {
+  EXPECT_EQ(Escape("a<b & \"c\">"), "a&lt;b &amp; &quot;c&quot;&gt;");
+  EXPECT_EQ(Number(0.30000000000000004), "0.3");
+  EXPECT_EQ(Number(-12345.678), "-1.235e+04");
+  EXPECT_EQ(Number(NAN), "NaN");
+}
+
+TEST(Svg, APanelsAttributesMapItsPixelsBackToTheData) {
+  Figure figure;
+  figure.title = "t <1>";
+  Panel panel;
+  panel.x_label = "x (s)";
+  panel.y_label = "y (m)";
+  panel.lines.push_back({"line", {0.0, 1.0, 2.0}, {10.0, -5.0, 2.5}});
+  figure.panels.push_back(panel);
+  const std::string svg = RenderSvg(figure);
+  EXPECT_NE(svg.find("<text class=\"title\""), std::string::npos);
+  EXPECT_NE(svg.find("t &lt;1&gt;"), std::string::npos);
+  EXPECT_NE(svg.find(">x (s)</text>"), std::string::npos);
+  EXPECT_NE(svg.find(">y (m)</text>"), std::string::npos);
+  const double x_min = Attribute(svg, "data-x-min"), x_max = Attribute(svg, "data-x-max");
+  const double y_min = Attribute(svg, "data-y-min"), y_max = Attribute(svg, "data-y-max");
+  const double left = Attribute(svg, "data-left"), top = Attribute(svg, "data-top");
+  const double width = Attribute(svg, "data-width"), height = Attribute(svg, "data-height");
+  EXPECT_LT(x_min, 0.0);  // padded
+  EXPECT_GT(y_max, 10.0);
+  std::smatch match;
+  ASSERT_TRUE(std::regex_search(svg, match, std::regex("points=\"([^\"]+)\"")));
+  std::vector<double> xs, ys;
+  const std::string points = match[1];
+  const std::regex pair("([-0-9.]+),([-0-9.]+)");
+  for (std::sregex_iterator it(points.begin(), points.end(), pair), end; it != end; ++it) {
+    xs.push_back(x_min + (std::stod((*it)[1]) - left) / width * (x_max - x_min));
+    ys.push_back(y_max - (std::stod((*it)[2]) - top) / height * (y_max - y_min));
+  }
+  ASSERT_EQ(xs.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_NEAR(xs[i], figure.panels[0].lines[0].x[i], 1e-3);
+    EXPECT_NEAR(ys[i], figure.panels[0].lines[0].y[i], 1e-3);
+  }
+}
+
+TEST(HistoryFigure, MarksFailedTrialsAlongTheTopWithTheirReason) {
+  const json trials = {{"study", "s"},
+                       {"trials",
+                        {{{"id", 1}, {"seq", 1}, {"state", "completed"}, {"cost", -3.0}},
+                         {{"id", 2}, {"seq", 2}, {"state", "failed"}, {"cost", nullptr}, {"reason", "motor fault"}},
+                         {{"id", 3}, {"seq", 3}, {"state", "completed"}, {"cost", -5.0}},
+                         {{"id", 4}, {"seq", 4}, {"state", "issued"}, {"cost", nullptr}}}}};
+  Result<Figure> figure = HistoryFigure(trials);
+  ASSERT_TRUE(figure.ok()) << figure.message();
+  const Panel& panel = figure->panels.at(0);
+  ASSERT_EQ(panel.markers.size(), 2u);
+  EXPECT_EQ(panel.markers[0].x, (std::vector<double>{1, 3}));
+  EXPECT_EQ(panel.markers[0].y, (std::vector<double>{-3, -5}));
+  EXPECT_TRUE(panel.markers[1].cross);
+  EXPECT_EQ(panel.markers[1].x, (std::vector<double>{2}));
+  EXPECT_GT(panel.markers[1].y[0], -3.0);  // above every cost
+  EXPECT_NE(panel.markers[1].labels[0].find("motor fault"), std::string::npos);
+  EXPECT_EQ(panel.lines[0].y, (std::vector<double>{-3, -5}));  // best so far
+  EXPECT_NE(figure->title.find("study s"), std::string::npos);
+  const std::string svg = RenderSvg(*figure);
+  EXPECT_NE(svg.find("data-series=\"failed or abandoned\""), std::string::npos);
+}
+
+json TraceAnswer(double frequency_hz, double seconds) {
+  json t = json::array(), z = json::array(), zero = json::array();
+  for (int i = 0; i < static_cast<int>(seconds * 100); ++i) {
+    t.push_back(i / 100.0);
+    z.push_back(0.1 + 0.01 * std::sin(2 * std::numbers::pi * frequency_hz * i / 100.0));
+    zero.push_back(0.0);
+  }
+  return {{"study", "s"},
+          {"parameter_names", {"duty"}},
+          {"trial", {{"id", 7}, {"seq", 1}, {"state", "completed"}, {"cost", -1.0}, {"parameters", {{"duty", 0.5}}}}},
+          {"gait", {{"frequency_hz", frequency_hz}}},
+          {"cost_settings", {{"alpha", 0.5}, {"harmonics", 3}, {"window_hz", 1.0}, {"settle_s", 1.0}}},
+          {"trace", {{"sample_rate_hz", 100.0}, {"t_s", t}, {"z_m", z}, {"x_m", zero}, {"y_m", zero}}}};
+}
+
+TEST(FftFigure, ShadesEachHarmonicWindowAndScoresIt) {
+  Result<Figure> figure = FftFigure(TraceAnswer(3.0, 9.0));
+  ASSERT_TRUE(figure.ok()) << figure.message();
+  const Panel& panel = figure->panels.at(0);
+  ASSERT_EQ(panel.spans.size(), 3u);
+  EXPECT_DOUBLE_EQ(panel.spans[1].x0, 5.0);
+  EXPECT_DOUBLE_EQ(panel.spans[1].x1, 7.0);
+  EXPECT_EQ(panel.spans[0].label.rfind("n=1", 0), 0u);
+  // A pure 3 Hz sine: the spectrum's peak is at 3 Hz.
+  const Line& line = panel.lines.at(0);
+  const auto peak = std::max_element(line.y.begin(), line.y.end()) - line.y.begin();
+  EXPECT_NEAR(line.x[static_cast<std::size_t>(peak)], 3.0, 0.2);
+}
+
+TEST(Figures, NameWhatAnAnswerLacks) {
+  EXPECT_EQ(TraceFigure(json{{"study", "s"}}).message(), "the answer holds no trace");
+  EXPECT_NE(FftFigure(TraceAnswer(3.0, 1.1)).message().find("trial 7 (#1) of study s: trace too short"),
+            std::string::npos);
+  json no_gait = TraceAnswer(3.0, 9.0);
+  no_gait.erase("gait");
+  EXPECT_EQ(FftFigure(no_gait).message(), "the gait has no number frequency_hz");
+  EXPECT_EQ(HistoryFigure(json::object()).message(), "the answer holds no trials");
+}
+
+}  // namespace
+}  // namespace gaitopt::plot
