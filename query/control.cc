@@ -17,7 +17,10 @@ Result<nlohmann::json> AnswerQuery(storage::ServerStore* store, const std::strin
   const std::string name = body.contains("name") && body.at("name").is_string() ? body.at("name").get<std::string>() : "";
   const bool needs_name = verb == "study.show" || verb == "trials" || verb == "best" || verb == "posterior";
   if (needs_name && name.empty()) return Status::InvalidArgument(verb + ": needs a study name");
-  if (verb == "study.list") return StudyListJson(store);
+  if (verb == "study.list") {
+    if (body.contains("all") && !body.at("all").is_boolean()) return Status::InvalidArgument("study.list: all must be true or false");
+    return StudyListJson(store, body.value("all", false));
+  }
   if (verb == "study.show") return StudyShowJson(store, name);
   if (verb == "trials") return TrialsJson(store, name);
   if (verb == "best") return BestJson(store, name);

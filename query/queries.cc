@@ -182,11 +182,12 @@ Result<json> PosteriorJson(storage::ServerStore* store, const std::string& name,
               {"best_mean", ArmJson(posterior, grid, BestMeanArm(posterior), counts)}};
 }
 
-Result<json> StudyListJson(storage::ServerStore* store) {
+Result<json> StudyListJson(storage::ServerStore* store, bool include_archived) {
   Result<std::vector<storage::StudyRow>> studies = store->ListStudies();
   if (!studies.ok()) return studies.status();
   json list = json::array();
   for (const storage::StudyRow& study : *studies) {
+    if (study.archived && !include_archived) continue;
     Result<std::vector<TrialRow>> trials = store->TrialsOfStudy(study.id);
     if (!trials.ok()) return trials.status();
     const Progress progress = Summarise(*trials);
@@ -198,7 +199,9 @@ Result<json> StudyListJson(storage::ServerStore* store) {
                     {"issued", progress.issued},
                     {"failed", progress.failed},
                     {"abandoned", progress.abandoned},
-                    {"best_cost", progress.best ? json(progress.best->metrics->cost) : json(nullptr)}});
+                    {"best_cost", progress.best ? json(progress.best->metrics->cost) : json(nullptr)},
+                    {"stopped", study.stopped},
+                    {"archived", study.archived}});
   }
   return json{{"studies", list}};
 }
@@ -217,6 +220,8 @@ Result<json> StudyShowJson(storage::ServerStore* store, const std::string& name)
                {"budget", study->budget},
                {"created_unix_ms", study->created_unix_ms},
                {"completed_unix_ms", Optional(study->completed_unix_ms)},
+               {"stopped", study->stopped},
+               {"archived", study->archived},
                {"progress",
                 {{"completed", progress.completed},
                  {"budget", study->budget},

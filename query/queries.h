@@ -13,8 +13,9 @@
 
 namespace gaitopt::query {
 
-// {"studies": [ {name, algorithm, state, budget, completed, issued, failed, abandoned, best_cost}, ... ]}
-Result<nlohmann::json> StudyListJson(storage::ServerStore* store);
+// {"studies": [ {name, algorithm, state, budget, completed, issued, failed, abandoned, best_cost, stopped,
+// archived}, ... ]}, archived studies only when include_archived.
+Result<nlohmann::json> StudyListJson(storage::ServerStore* store, bool include_archived = false);
 // {"study": {..., "progress": {...}, "best": trial|null, "config": {...}}}
 Result<nlohmann::json> StudyShowJson(storage::ServerStore* store, const std::string& name);
 // {"study": name, "parameters": [names], "trials": [trial, ...]} in issue order

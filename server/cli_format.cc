@@ -149,10 +149,18 @@ std::string Best(const json& answer) {
   return out.str();
 }
 
+// "running", "completed", or "stopped" for a running study that hands out no trials; "(archived)" after.
+std::string StateText(const json& study) {
+  std::string state = Text(study.at("state"));
+  if (state == "running" && study.value("stopped", false)) state = "stopped";
+  if (study.value("archived", false)) state += " (archived)";
+  return state;
+}
+
 std::string StudyList(const json& answer) {
   std::vector<std::vector<std::string>> rows = {{"NAME", "ALGORITHM", "STATE", "PROGRESS", "RUNNING", "BEST COST"}};
   for (const json& study : answer.at("studies"))
-    rows.push_back({Text(study.at("name")), Text(study.at("algorithm")), Text(study.at("state")),
+    rows.push_back({Text(study.at("name")), Text(study.at("algorithm")), StateText(study),
                     std::to_string(study.at("completed").get<int>()) + "/" + std::to_string(study.at("budget").get<int>()),
                     std::to_string(study.at("issued").get<int>()), Number(study.at("best_cost"), "%.5g")});
   return rows.size() == 1 ? "no studies\n" : Table(rows);
@@ -164,7 +172,7 @@ std::string StudyShow(const json& answer) {
   std::ostringstream out;
   out << "study " << Text(study.at("name")) << " (" << Text(study.at("algorithm")) << ", seed " << study.at("seed")
       << ")\n";
-  out << "state: " << Text(study.at("state")) << "\n";
+  out << "state: " << StateText(study) << "\n";
   out << "progress: " << progress.at("completed") << "/" << progress.at("budget") << " completed, "
       << progress.at("issued") << " running, " << progress.at("failed") << " failed, " << progress.at("abandoned")
       << " abandoned\n";
@@ -246,7 +254,8 @@ std::string Events(const json& answer) {
 
 std::string FormatAnswer(const std::string& verb, const json& answer, bool csv) {
   if (verb == "study.list") return StudyList(answer);
-  if (verb == "study.show" || verb == "study.create") return StudyShow(answer);
+  if (verb == "study.delete") return "study '" + Text(answer.at("deleted")) + "' deleted\n";
+  if (verb.rfind("study.", 0) == 0 && answer.contains("study")) return StudyShow(answer);
   if (verb == "trials") return Trials(answer, csv);
   if (verb == "best") return Best(answer);
   if (verb == "posterior") return Posterior(answer);

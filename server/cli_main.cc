@@ -13,6 +13,7 @@
 #include "server/cli_format.h"
 #include "query/study_file.h"
 #include "storage/server_store.h"
+#include "study/study.h"
 
 namespace {
 
@@ -54,6 +55,18 @@ Result<json> ReadStudyFile(const std::string& path) {
 struct Command {
   CLI::App* study = nullptr;
   CLI::App* create = nullptr;
+  CLI::App* validate = nullptr;
+  CLI::App* stop = nullptr;
+  CLI::App* resume = nullptr;
+  CLI::App* extend = nullptr;
+  CLI::App* clone = nullptr;
+  CLI::App* archive = nullptr;
+  CLI::App* unarchive = nullptr;
+  CLI::App* remove = nullptr;
+  bool all = false, yes = false;
+  int budget = 0;
+  std::string new_name;
+  std::vector<std::string> sets;
   CLI::App* list = nullptr;
   CLI::App* show = nullptr;
   CLI::App* trials = nullptr;
@@ -77,12 +90,32 @@ struct Command {
 
 // `study` with its create, list and show.
 void AddStudyCommands(CLI::App& app, Command* command) {
-  command->study = app.add_subcommand("study", "create, list or show studies")->require_subcommand(1);
+  command->study = app.add_subcommand("study", "create, check, list, show and manage studies")->require_subcommand(1);
   command->create = command->study->add_subcommand("create", "create a study from a JSON study file");
   command->create->add_option("FILE", command->study_file, "study file")->required();
+  command->validate = command->study->add_subcommand(
+      "validate", "check a study file here, without a server, with the server's messages");
+  command->validate->add_option("FILE", command->study_file, "study file")->required();
   command->list = command->study->add_subcommand("list", "list studies with their progress");
+  command->list->add_flag("--all", command->all, "archived studies too");
   command->show = command->study->add_subcommand("show", "state, progress n/budget and best gait so far");
   command->show->add_option("NAME", command->name, "study name")->required();
+  const auto named = [command](const char* verb, const char* what) {
+    CLI::App* sub = command->study->add_subcommand(verb, what);
+    sub->add_option("NAME", command->name, "study name")->required();
+    return sub;
+  };
+  command->stop = named("stop", "hand out no new trials (running ones finish)");
+  command->resume = named("resume", "hand out trials again after stop");
+  command->extend = named("extend", "raise the budget (a study completed by its budget runs again)");
+  command->extend->add_option("--budget", command->budget, "the new budget")->required()->check(CLI::PositiveNumber);
+  command->clone = named("clone", "a new study from this one's config");
+  command->clone->add_option("NEW", command->new_name, "the new study's name")->required();
+  command->clone->add_option("--set", command->sets, "KEY=VALUE: replace a field, e.g. budget=30 or trial.duration_s=20");
+  command->archive = named("archive", "hide from `study list` (its data is kept; --all shows it)");
+  command->unarchive = named("unarchive", "show in `study list` again");
+  command->remove = named("delete", "remove a study and all its data (not one that is another study's prior)");
+  command->remove->add_flag("--yes", command->yes, "confirm: the study's trials and traces are deleted");
 }
 
 // The subcommands that read one study's history, or the server's: trials, best, posterior, agents, events.
@@ -155,7 +188,9 @@ void AddCommandLine(CLI::App& app, gaitopt::program::ProgramOptions* program, Cl
   AddTraceAndPlotCommands(app, cli, command);
   for (CLI::App* sub : {command->study, command->create, command->list, command->show, command->trials, command->best,
                         command->posterior, command->agents, command->events, command->regret, command->trace,
-                        command->plot, command->plot_trace, command->plot_fft, command->plot_history})
+                        command->plot, command->plot_trace, command->plot_fft, command->plot_history,
+                        command->validate, command->stop, command->resume, command->extend, command->clone,
+                        command->archive, command->unarchive, command->remove})
     sub->fallthrough();
 }
 
@@ -190,6 +225,32 @@ Result<Request> RequestOf(const CLI::App& app, const Command& command, const Cli
     request.verb = "trials";
   } else if (*command.list) {
     request.verb = "study.list";
+    if (command.all) body["all"] = true;
+  } else if (*command.stop || *command.resume || *command.archive || *command.unarchive) {
+    request.verb = "study." + app.get_subcommands().front()->get_subcommands().front()->get_name();
+  } else if (*command.extend) {
+    request.verb = "study.extend";
+    body["budget"] = command.budget;
+  } else if (*command.remove) {
+    if (!command.yes)
+      return Status::InvalidArgument("study delete removes study '" + command.name +
+                                     "' with all its trials and traces; add --yes to confirm");
+    request.verb = "study.delete";
+    body["yes"] = true;
+  } else if (*command.clone) {
+    request.verb = "study.clone";
+    body["new_name"] = command.new_name;
+    json set = json::object();
+    for (const std::string& assignment : command.sets) {
+      const std::size_t equals = assignment.find('=');
+      if (equals == std::string::npos || equals == 0)
+        return Status::InvalidArgument("--set " + assignment + ": expected KEY=VALUE, e.g. budget=30");
+      const std::string value = assignment.substr(equals + 1);
+      // A value that reads as JSON (a number, true, a list) is that; anything else is a string.
+      json parsed = json::parse(value, nullptr, false);
+      set[assignment.substr(0, equals)] = parsed.is_discarded() ? json(value) : parsed;
+    }
+    body["set"] = set;
   } else if (*command.show) {
     request.verb = "study.show";
   } else if (*command.posterior) {
@@ -224,6 +285,28 @@ int AskAndPrint(const gaitopt::program::ProgramOptions& program, const CliOption
     std::cerr << "gaitopt: " << error.what() << "\n";
     return 1;
   }
+  return 0;
+}
+
+// `study validate`: the study file checked here as the server checks it at creation (whether a prior
+// study exists is the server's to say); returns the exit status.
+int ValidateStudyFile(const std::string& path, bool json_output) {
+  Result<std::string> text = gaitopt::ReadTextFile(path, "study file", gaitopt::kMaxJsonBytes);
+  Result<gaitopt::StudyConfig> config = text.ok() ? gaitopt::ParseStudy(*text) : Result<gaitopt::StudyConfig>(text.status());
+  if (!config.ok()) {
+    std::cerr << "gaitopt: " << path << ": " << config.message() << "\n";
+    return 1;
+  }
+  if (json_output) {
+    std::cout << json{{"file", path}, {"valid", true}, {"study", json::parse(gaitopt::StudyToJson(*config))}}.dump(2)
+              << "\n";
+    return 0;
+  }
+  std::cout << path << ": a valid study '" << config->name << "': " << config->algorithm << ", budget "
+            << config->budget << ", " << config->GridSize() << " arms over";
+  for (const std::string& name : config->ParameterNames()) std::cout << " " << name;
+  if (config->prior_study) std::cout << "; prior study '" << *config->prior_study << "' (checked when created)";
+  std::cout << "\n";
   return 0;
 }
 
@@ -307,5 +390,6 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (*command.plot) return WritePlot(program, cli, command, *request);
+  if (*command.validate) return ValidateStudyFile(command.study_file, cli.json_output);
   return AskAndPrint(program, cli, *request);
 }

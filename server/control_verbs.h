@@ -15,7 +15,11 @@
 
 namespace gaitopt::server {
 
+// who: the client that asked (its client id), recorded in the events of the management verbs.
 Result<nlohmann::json> AnswerControl(Scheduler* scheduler, storage::ServerStore* store, const std::string& verb,
-                                     const std::string& body_json, std::int64_t now_unix_ms);
+                                     const std::string& body_json, std::int64_t now_unix_ms,
+                                     const std::string& who = "");
+// study.stop, .resume, .archive, .unarchive, .extend, .delete, .clone.
+bool IsManagementVerb(const std::string& verb);
 
 }  // namespace gaitopt::server

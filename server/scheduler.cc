@@ -293,6 +293,11 @@ WorkDecision Scheduler::Issue(StudyRuntime* runtime, const std::string& agent_id
     decision.reason = "study '" + runtime->row.name + "' is complete";
     return decision;
   }
+  if (runtime->row.stopped) {
+    decision.status = WorkStatus::kWait;
+    decision.reason = "study '" + runtime->row.name + "' is stopped (gaitopt study resume " + runtime->row.name + ")";
+    return decision;
+  }
   int completed = 0;
   Result<int> outstanding = CountOutstanding(*runtime, &completed);
   if (!outstanding.ok()) {
@@ -500,6 +505,160 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   SnapshotPosterior(*runtime, now_unix_ms);
   if (*completed) runtime->row.state = storage::StudyState::kCompleted;
   return ResultDecision{true, false, "", *completed};
+}
+
+Result<Scheduler::StudyRuntime*> Scheduler::Require(const std::string& study) {
+  StudyRuntime* runtime = Find(study);
+  if (runtime == nullptr) return Status::NotFound("no study named '" + study + "'");
+  return runtime;
+}
+
+std::vector<std::string> Scheduler::DependentsOf(const std::string& study) const {
+  std::vector<std::string> dependents;
+  for (const auto& [name, runtime] : studies_)
+    if (runtime->config.prior_study && *runtime->config.prior_study == study) dependents.push_back(name);
+  return dependents;
+}
+
+Status Scheduler::Refresh(StudyRuntime* runtime) {
+  Result<std::optional<storage::StudyRow>> row = store_->FindStudyById(runtime->row.id);
+  if (!row.ok()) return row.status();
+  if (!row->has_value()) return Status::Internal("study '" + runtime->row.name + "' vanished");
+  runtime->row = **row;
+  return Status::Ok();
+}
+
+namespace {
+
+std::string Joined(const std::vector<std::string>& names) {
+  std::string text;
+  for (const std::string& name : names) text += (text.empty() ? "'" : ", '") + name + "'";
+  return text;
+}
+
+storage::EventRow ManagementEvent(std::optional<std::int64_t> study_id, const std::string& kind,
+                                  const std::string& detail, const std::string& who, std::int64_t now_unix_ms) {
+  return {0, now_unix_ms, study_id, std::nullopt, "", kind, detail + (detail.empty() ? "" : "; ") + "by " + who};
+}
+
+}  // namespace
+
+Result<storage::StudyRow> Scheduler::StopStudy(const std::string& name, bool stop, const std::string& who,
+                                               std::int64_t now_unix_ms) {
+  Result<StudyRuntime*> runtime = Require(name);
+  if (!runtime.ok()) return runtime.status();
+  storage::StudyRow& row = (*runtime)->row;
+  if (stop && row.state == storage::StudyState::kCompleted)
+    return Status::FailedPrecondition("study '" + name + "' is complete; there is nothing to stop");
+  if (row.stopped == stop)
+    return Status::FailedPrecondition("study '" + name + "' is " + (stop ? "already stopped" : "not stopped"));
+  if (Status changed = store_->SetStudyFlag(row.id, "stopped", stop,
+                                            ManagementEvent(row.id, stop ? "study_stopped" : "study_resumed",
+                                                            "", who, now_unix_ms));
+      !changed.ok())
+    return changed;
+  if (Status refreshed = Refresh(*runtime); !refreshed.ok()) return refreshed;
+  return row;
+}
+
+Result<storage::StudyRow> Scheduler::ArchiveStudy(const std::string& name, bool archive, const std::string& who,
+                                                  std::int64_t now_unix_ms) {
+  Result<StudyRuntime*> runtime = Require(name);
+  if (!runtime.ok()) return runtime.status();
+  storage::StudyRow& row = (*runtime)->row;
+  if (row.archived == archive)
+    return Status::FailedPrecondition("study '" + name + "' is " + (archive ? "already archived" : "not archived"));
+  if (Status changed = store_->SetStudyFlag(row.id, "archived", archive,
+                                            ManagementEvent(row.id, archive ? "study_archived" : "study_unarchived",
+                                                            "", who, now_unix_ms));
+      !changed.ok())
+    return changed;
+  if (Status refreshed = Refresh(*runtime); !refreshed.ok()) return refreshed;
+  return row;
+}
+
+Result<storage::StudyRow> Scheduler::ExtendStudy(const std::string& name, int budget, const std::string& who,
+                                                 std::int64_t now_unix_ms) {
+  Result<StudyRuntime*> found = Require(name);
+  if (!found.ok()) return found.status();
+  StudyRuntime* runtime = *found;
+  if (budget <= runtime->config.budget)
+    return Status::InvalidArgument("study '" + name + "': the new budget " + std::to_string(budget) +
+                                   " is not more than its budget " + std::to_string(runtime->config.budget));
+  // A prior must stay complete: the studies built on it replay it as it was.
+  if (const std::vector<std::string> dependents = DependentsOf(name); !dependents.empty())
+    return Status::FailedPrecondition("study '" + name + "' is the prior of " + Joined(dependents) +
+                                      "; clone it to run more trials");
+  nlohmann::json config = nlohmann::json::parse(runtime->row.config_json);
+  config["budget"] = budget;
+  Result<StudyConfig> parsed = ParseStudy(config.dump());
+  if (!parsed.ok()) return parsed.status().Prefixed("study '" + name + "': ");
+  const std::string detail = "budget " + std::to_string(runtime->config.budget) + " -> " + std::to_string(budget);
+  if (Status changed = store_->ExtendStudy(runtime->row.id, budget, StudyToJson(*parsed),
+                                           ManagementEvent(runtime->row.id, "study_extended", detail, who, now_unix_ms));
+      !changed.ok())
+    return changed;
+  runtime->config = std::move(parsed).value();
+  if (Status refreshed = Refresh(runtime); !refreshed.ok()) return refreshed;
+  // The optimiser is rebuilt from the database under the new config, as a restart would build it (an
+  // optimiser may plan by its budget, and a completed study is loaded without one).
+  if (runtime->row.state == storage::StudyState::kRunning)
+    if (Status rebuilt = Rebuild(runtime); !rebuilt.ok()) return rebuilt;
+  return runtime->row;
+}
+
+Status Scheduler::DeleteStudy(const std::string& name, const std::string& who, std::int64_t now_unix_ms) {
+  Result<StudyRuntime*> found = Require(name);
+  if (!found.ok()) return found.status();
+  StudyRuntime* runtime = *found;
+  if (const std::vector<std::string> dependents = DependentsOf(name); !dependents.empty())
+    return Status::FailedPrecondition("study '" + name + "' is the prior of " + Joined(dependents) +
+                                      "; delete those first");
+  int completed = 0;
+  Result<int> outstanding = CountOutstanding(*runtime, &completed);
+  if (!outstanding.ok()) return outstanding.status();
+  if (*outstanding > 0)
+    return Status::FailedPrecondition("study '" + name + "' has " + std::to_string(*outstanding) +
+                                      " trial(s) running; stop it and let them finish first");
+  const std::string detail = "study '" + name + "' (" + runtime->row.algorithm + ", " + std::to_string(completed) +
+                             " completed trials) deleted";
+  if (Status deleted = store_->DeleteStudy(runtime->row.id,
+                                           ManagementEvent(std::nullopt, "study_deleted", detail, who, now_unix_ms));
+      !deleted.ok())
+    return deleted;
+  studies_.erase(name);
+  return Status::Ok();
+}
+
+Result<storage::StudyRow> Scheduler::CloneStudy(const std::string& name, const std::string& new_name,
+                                                const nlohmann::json& set, const std::string& who,
+                                                std::int64_t now_unix_ms) {
+  Result<StudyRuntime*> found = Require(name);
+  if (!found.ok()) return found.status();
+  if (Find(new_name) != nullptr) return Status::AlreadyExists("a study named '" + new_name + "' already exists");
+  nlohmann::json config = nlohmann::json::parse((*found)->row.config_json);
+  config["name"] = new_name;
+  std::string changes;
+  for (const auto& [key, value] : set.items()) {
+    // "trial.duration_s" replaces config["trial"]["duration_s"]; every part but the last must exist.
+    nlohmann::json* at = &config;
+    std::size_t start = 0;
+    for (std::size_t dot = key.find('.'); dot != std::string::npos; start = dot + 1, dot = key.find('.', start)) {
+      const std::string part = key.substr(start, dot - start);
+      if (!at->is_object() || !at->contains(part))
+        return Status::InvalidArgument("study clone: --set " + key + ": the study has no '" + key.substr(0, dot) + "'");
+      at = &(*at)[part];
+    }
+    if (!at->is_object()) return Status::InvalidArgument("study clone: --set " + key + ": not a field of an object");
+    (*at)[key.substr(start)] = value;
+    changes += (changes.empty() ? "" : ", ") + key + " = " + value.dump();
+  }
+  Result<storage::StudyRow> created = CreateStudy(config.dump(), now_unix_ms);
+  if (!created.ok()) return created.status().Prefixed("study clone: ");
+  (void)store_->RecordEvent(ManagementEvent(created->id, "study_cloned",
+                                            "from '" + name + "'" + (changes.empty() ? "" : " with " + changes), who,
+                                            now_unix_ms));
+  return created;
 }
 
 }  // namespace gaitopt::server

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <deque>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <memory>
 #include <optional>
 #include <string>
@@ -68,6 +69,21 @@ class Scheduler {
   // Returns the ids abandoned.
   std::vector<std::int64_t> ExpireLeases(std::int64_t now_unix_ms);
 
+  // Study management, each recorded as an event naming `who` asked. Stop: no new trials are handed out
+  // (agents are told to wait), running ones finish; resume undoes it. Archive hides a study from
+  // `study list`. Extend raises the budget, and a study completed by its budget runs again. Delete
+  // removes a study with its data when no other study uses it as a prior and none of its trials is
+  // running. Clone creates `new_name` from a study's config with the dotted keys of `set` replaced.
+  Result<storage::StudyRow> StopStudy(const std::string& name, bool stop, const std::string& who,
+                                      std::int64_t now_unix_ms);
+  Result<storage::StudyRow> ArchiveStudy(const std::string& name, bool archive, const std::string& who,
+                                         std::int64_t now_unix_ms);
+  Result<storage::StudyRow> ExtendStudy(const std::string& name, int budget, const std::string& who,
+                                        std::int64_t now_unix_ms);
+  Status DeleteStudy(const std::string& name, const std::string& who, std::int64_t now_unix_ms);
+  Result<storage::StudyRow> CloneStudy(const std::string& name, const std::string& new_name,
+                                       const nlohmann::json& set, const std::string& who, std::int64_t now_unix_ms);
+
   // The config of a study loaded or created by this scheduler, or nullptr.
   const StudyConfig* FindConfig(const std::string& study) const;
   // How many points are waiting to be handed out again.
@@ -109,6 +125,12 @@ class Scheduler {
   ResultDecision Reject(const TrialResult& result, std::optional<std::int64_t> study_id, const std::string& reason,
                         std::int64_t now_unix_ms);
   StudyRuntime* Find(const std::string& study);
+  // The study by name, or NotFound naming it.
+  Result<StudyRuntime*> Require(const std::string& study);
+  // The studies whose prior is `study`.
+  std::vector<std::string> DependentsOf(const std::string& study) const;
+  // Re-reads the study's row after a change the store made.
+  Status Refresh(StudyRuntime* runtime);
 
   storage::ServerStore* store_;
   std::map<std::string, std::unique_ptr<StudyRuntime>> studies_;

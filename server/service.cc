@@ -316,7 +316,7 @@ void Service::Answer(const wire::ControlRequestMsg& request, bool admin) {
       !admin && !wire::IsQueryVerb(request.verb)
           ? Result<nlohmann::json>(Status::PermissionDenied(
                 "'" + request.verb + "' changes the server's state and is not a query; send it on gaitopt/admin_request"))
-          : AnswerControl(&scheduler_, store_.get(), request.verb, request.body_json, NowUnixMs());
+          : AnswerControl(&scheduler_, store_.get(), request.verb, request.body_json, NowUnixMs(), request.client_id);
   if (request.verb == "study.create" && answer.ok() && answer->contains("study")) {
     const nlohmann::json& study = answer->at("study");
     spdlog::info("study {} created ({}, budget {})", study.value("name", ""), study.value("algorithm", ""),

@@ -23,7 +23,7 @@ namespace detail {
 class Database;
 }
 
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 enum class TrialState { kIssued, kCompleted, kFailed, kAbandoned };
 const char* TrialStateName(TrialState state);  // "issued", "completed", "failed", "abandoned"
@@ -41,6 +41,8 @@ struct StudyRow {
   int budget = 0;
   std::int64_t created_unix_ms = 0;
   std::optional<std::int64_t> completed_unix_ms;
+  bool stopped = false;   // hands out no new trials (`study stop`); its running trials finish
+  bool archived = false;  // hidden from `study list` unless --all (`study archive`)
 };
 
 struct TrialMetrics {
@@ -174,6 +176,14 @@ class ServerStore {
                            std::int64_t now_unix_ms);
   // Marks a running study completed with the reason (e.g. its optimiser has no more points).
   Status FinishStudy(std::int64_t study_id, const std::string& reason, std::int64_t now_unix_ms);
+  // The study's stopped or archived flag ("stopped", "archived"), with its event, in one transaction.
+  Status SetStudyFlag(std::int64_t study_id, const std::string& flag, bool value, const EventRow& event);
+  // A new budget (and the config that states it); a study completed by its budget runs again when the
+  // new one is larger than its completed trials. With its event, in one transaction.
+  Status ExtendStudy(std::int64_t study_id, int budget, const std::string& config_json, const EventRow& event);
+  // Removes the study with its trials, traces, posteriors and calibrations; its events stay in the audit
+  // log without the links to what is gone, and `event` records the deletion. One transaction.
+  Status DeleteStudy(std::int64_t study_id, const EventRow& event);
   Result<std::optional<Trace>> LoadTrace(std::int64_t trial_id);
 
   // Calibrations: the newest one of a study is the one in force.

@@ -64,4 +64,51 @@ Status ServerStore::FinishStudy(std::int64_t study_id, const std::string& reason
   return transaction.Commit();
 }
 
+Status ServerStore::SetStudyFlag(std::int64_t study_id, const std::string& flag, bool value, const EventRow& event) {
+  if (flag != "stopped" && flag != "archived") return Status::Internal("no study flag '" + flag + "'");
+  Transaction transaction(db_.get());
+  if (!transaction.begun().ok()) return transaction.begun();
+  if (Status ran = db_->Run("UPDATE studies SET " + flag + " = ? WHERE id = ?", value ? 1 : 0, study_id); !ran.ok())
+    return ran;
+  if (Status recorded = InsertEvent(event); !recorded.ok()) return recorded;
+  return transaction.Commit();
+}
+
+Status ServerStore::ExtendStudy(std::int64_t study_id, int budget, const std::string& config_json,
+                                const EventRow& event) {
+  Transaction transaction(db_.get());
+  if (!transaction.begun().ok()) return transaction.begun();
+  if (Status ran = db_->Run("UPDATE studies SET budget = ?, config_json = ? WHERE id = ?", budget, config_json, study_id);
+      !ran.ok())
+    return ran;
+  // Completed by its budget (not by an optimiser out of points): it runs again while the budget lasts.
+  if (Status ran = db_->Run("UPDATE studies SET state = 'running', completed_unix_ms = NULL WHERE id = ?1 AND "
+                            "state = 'completed' AND ?2 > (SELECT COUNT(*) FROM trials WHERE study_id = ?1 AND "
+                            "state = 'completed')",
+                            study_id, budget);
+      !ran.ok())
+    return ran;
+  if (Status recorded = InsertEvent(event); !recorded.ok()) return recorded;
+  return transaction.Commit();
+}
+
+Status ServerStore::DeleteStudy(std::int64_t study_id, const EventRow& event) {
+  Transaction transaction(db_.get());
+  if (!transaction.begun().ok()) return transaction.begun();
+  const char* const kStatements[] = {
+      "UPDATE events SET trial_id = NULL WHERE trial_id IN (SELECT id FROM trials WHERE study_id = ?1)",
+      "UPDATE events SET study_id = NULL WHERE study_id = ?1",
+      "DELETE FROM traces WHERE trial_id IN (SELECT id FROM trials WHERE study_id = ?1)",
+      "UPDATE trials SET retry_of = NULL WHERE retry_of IN (SELECT id FROM trials WHERE study_id = ?1)",
+      "DELETE FROM trials WHERE study_id = ?1",
+      "DELETE FROM posteriors WHERE study_id = ?1",
+      "DELETE FROM calibrations WHERE study_id = ?1",
+      "DELETE FROM studies WHERE id = ?1",
+  };
+  for (const char* statement : kStatements)
+    if (Status ran = db_->Run(statement, study_id); !ran.ok()) return ran;
+  if (Status recorded = InsertEvent(event); !recorded.ok()) return recorded;
+  return transaction.Commit();
+}
+
 }  // namespace gaitopt::storage

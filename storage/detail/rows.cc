@@ -106,6 +106,8 @@ Result<StudyRow> ReadStudy(const Statement& row) {
   study.budget = static_cast<int>(row.Int(6));
   study.created_unix_ms = row.Int(7);
   study.completed_unix_ms = row.OptionalInt(8);
+  study.stopped = row.Int(9) != 0;
+  study.archived = row.Int(10) != 0;
   return study;
 }
 

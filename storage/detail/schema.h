@@ -107,6 +107,11 @@ ALTER TABLE agents ADD COLUMN identity TEXT NOT NULL DEFAULT '';
 ALTER TABLE agents ADD COLUMN identity_expires_unix_ms INTEGER NOT NULL DEFAULT 0;
 ALTER TABLE agents ADD COLUMN authenticated INTEGER NOT NULL DEFAULT 0;
 )sql",
+    // v4: studies a lab stops for a while or archives out of sight.
+    R"sql(
+ALTER TABLE studies ADD COLUMN stopped INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE studies ADD COLUMN archived INTEGER NOT NULL DEFAULT 0;
+)sql",
 };
 
 inline constexpr const char* kOutboxMigrations[] = {

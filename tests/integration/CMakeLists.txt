@@ -39,6 +39,7 @@ gaitopt_integration_test(stalled_server 118)
 gaitopt_integration_test(secured 119)
 gaitopt_integration_test(secured_capture 122)
 gaitopt_integration_test(plots 127)
+gaitopt_integration_test(study_management 128)
 gaitopt_integration_test(secured_robot 123)  # and ROS 2 domain 126
 set_tests_properties(integration.secured_robot PROPERTIES RUN_SERIAL TRUE)
 set_tests_properties(integration.secured_capture PROPERTIES SKIP_RETURN_CODE 77)

@@ -1,0 +1,79 @@
+"""Managing studies from the command line against a running server: `study validate` checks a file
+offline with the server's own messages; `study stop` keeps a running agent waiting without new trials
+and `study resume` lets it finish; `study extend` runs a completed study again; `study clone --set` makes
+a changed copy; `study archive` hides a study from `study list` (`--all` shows it); `study delete` wants
+--yes and then removes the study and its data. Each is recorded in the audit log with who asked."""
+
+import json
+import os
+import time
+
+from harness import run, study_file
+
+
+def main(cluster):
+    # Offline: no server runs yet.
+    good = cluster.write_study(study_file("managed", budget=4, duration_s=2.0))
+    checked = cluster.cli("study", "validate", good)
+    assert "a valid study 'managed': random, budget 4" in checked.stdout, checked.stdout
+    broken = study_file("broken", budget=4)
+    broken["trial"]["duration_s"] = -1
+    broken_path = cluster.write_study(broken)
+    refused = cluster.cli("study", "validate", broken_path, check=False)
+    assert refused.returncode == 1 and "trial.duration_s" in refused.stderr, refused.stderr
+
+    cluster.start_server()
+    # The server refuses the broken file with the same message.
+    created = cluster.cli("study", "create", broken_path, check=False)
+    assert created.returncode == 1
+    assert refused.stderr.split(": ", 2)[-1].strip() in created.stderr, (refused.stderr, created.stderr)
+
+    cluster.create_study(study_file("managed", budget=4, duration_s=2.0))
+    cluster.cli("study", "stop", "managed")
+    assert "state: stopped" in cluster.cli("study", "show", "managed").stdout
+    agent = cluster.start_sim("managed", "sim-1")
+    time.sleep(3)
+    assert cluster.study_progress("managed")["completed"] == 0, "a stopped study handed out trials"
+    assert agent.poll() is None, "the agent gave up on a stopped study"
+    cluster.cli("study", "resume", "managed")
+    cluster.wait_for(lambda: cluster.study_progress("managed")["completed"] == 4, 60, "the resumed study to complete")
+    assert agent.wait(timeout=30) == 0
+
+    cluster.cli("study", "extend", "managed", "--budget", "6")
+    agent = cluster.start_sim("managed", "sim-1")
+    cluster.wait_for(lambda: cluster.study_progress("managed")["completed"] == 6, 60, "the extended study to complete")
+    assert agent.wait(timeout=30) == 0
+
+    clone = cluster.cli_json("study", "clone", "managed", "managed-long", "--set", "budget=2", "--set",
+                             "trial.duration_s=3")["study"]
+    assert clone["budget"] == 2 and clone["config"]["trial"]["duration_s"] == 3.0, clone
+    bad_set = cluster.cli("study", "clone", "managed", "x", "--set", "budget", check=False)
+    assert bad_set.returncode == 1 and "expected KEY=VALUE" in bad_set.stderr
+
+    cluster.cli("study", "archive", "managed-long")
+    listed = cluster.cli("study", "list").stdout
+    assert "managed-long" not in listed and "managed" in listed, listed
+    everything = cluster.cli("study", "list", "--all").stdout
+    assert "managed-long" in everything and "(archived)" in everything, everything
+
+    unconfirmed = cluster.cli("study", "delete", "managed", check=False)
+    assert unconfirmed.returncode == 1 and "--yes" in unconfirmed.stderr
+    assert cluster.query("SELECT COUNT(*) FROM trials")[0][0] == 6
+    assert cluster.cli("study", "delete", "managed", "--yes").stdout.strip() == "study 'managed' deleted"
+    assert cluster.query("SELECT COUNT(*) FROM trials")[0][0] == 0
+    assert cluster.query("SELECT COUNT(*) FROM traces")[0][0] == 0
+    missing = cluster.cli("study", "show", "managed", check=False)
+    assert missing.returncode == 1 and "no study named 'managed'" in missing.stderr
+
+    events = cluster.cli_json("events")["events"]
+    kinds = [e["kind"] for e in events]
+    for kind in ("study_stopped", "study_resumed", "study_extended", "study_cloned", "study_archived", "study_deleted"):
+        assert kind in kinds, f"no {kind} event: {kinds}"
+    for event in events:
+        if event["kind"] in ("study_stopped", "study_deleted"):
+            assert "by cli-" in event["detail"], event
+    assert cluster.query("PRAGMA integrity_check")[0][0] == "ok"
+
+
+if __name__ == "__main__":
+    run(main)
