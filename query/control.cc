@@ -22,9 +22,36 @@ Result<nlohmann::json> AnswerQuery(storage::ServerStore* store, const std::strin
     return StudyListJson(store, body.value("all", false));
   }
   if (verb == "study.show") return StudyShowJson(store, name);
-  if (verb == "trials") return TrialsJson(store, name);
+  if (verb == "trials") {
+    TrialFilter filter;
+    for (auto [key, out] : {std::pair{"state", &filter.state}, std::pair{"agent", &filter.agent_id},
+                            std::pair{"sort", &filter.sort}}) {
+      if (!body.contains(key)) continue;
+      if (!body.at(key).is_string()) return Status::InvalidArgument(std::string("trials: ") + key + " must be a string");
+      *out = body.at(key).get<std::string>();
+    }
+    if (!filter.state.empty() && filter.state != "issued" && filter.state != "completed" && filter.state != "failed" &&
+        filter.state != "abandoned")
+      return Status::InvalidArgument("trials: state must be issued, completed, failed or abandoned, not '" +
+                                     filter.state + "'");
+    if (filter.sort != "seq" && filter.sort != "cost")
+      return Status::InvalidArgument("trials: sort must be seq or cost, not '" + filter.sort + "'");
+    if (body.contains("since_unix_ms")) {
+      if (!body.at("since_unix_ms").is_number_integer()) return Status::InvalidArgument("trials: since_unix_ms must be an integer");
+      filter.since_unix_ms = body.at("since_unix_ms").get<std::int64_t>();
+    }
+    if (body.contains("limit")) {
+      if (!body.at("limit").is_number_integer() || body.at("limit").get<long long>() < 1)
+        return Status::InvalidArgument("trials: limit must be an integer >= 1");
+      filter.limit = static_cast<int>(std::min<long long>(body.at("limit").get<long long>(), 1 << 30));
+    }
+    return TrialsJson(store, name, filter);
+  }
   if (verb == "best") return BestJson(store, name);
-  if (verb == "agents") return AgentsJson(store);
+  if (verb == "agents") {
+    if (body.contains("all") && !body.at("all").is_boolean()) return Status::InvalidArgument("agents: all must be true or false");
+    return AgentsJson(store, body.value("all", false));
+  }
   if (verb == "posterior") {
     int top = 10;
     if (body.contains("top") && (!body.at("top").is_number_integer() || body.at("top").get<long long>() < 1))
@@ -59,7 +86,7 @@ Result<nlohmann::json> RecordCalibration(storage::ServerStore* store, const std:
   if (!body.contains("name") || !body.at("name").is_string()) return Status::InvalidArgument(where + "name: a study name is required");
   Result<std::optional<storage::StudyRow>> study = store->FindStudy(body.at("name").get<std::string>());
   if (!study.ok()) return study.status();
-  if (!study->has_value()) return Status::NotFound(where + "no study named '" + body.at("name").get<std::string>() + "'");
+  if (!study->has_value()) return store->NoStudyNamed(body.at("name").get<std::string>(), where);
   if (!body.contains("gamma") || !body.at("gamma").is_object()) return Status::InvalidArgument(where + "gamma: must be an object");
   for (const char* name : kGammaNames) {
     const nlohmann::json& gamma = body.at("gamma");

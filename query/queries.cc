@@ -80,7 +80,7 @@ Progress Summarise(const std::vector<TrialRow>& trials) {
 Result<storage::StudyRow> RequireStudy(storage::ServerStore* store, const std::string& name) {
   Result<std::optional<storage::StudyRow>> study = store->FindStudy(name);
   if (!study.ok()) return study.status();
-  if (!study->has_value()) return Status::NotFound("no study named '" + name + "'");
+  if (!study->has_value()) return store->NoStudyNamed(name);
   return **study;
 }
 
@@ -169,6 +169,7 @@ Result<json> PosteriorJson(storage::ServerStore* store, const std::string& name,
   json arms = json::array();
   for (int arm : order) arms.push_back(ArmJson(posterior, grid, arm, counts));
   return json{{"study", study->name},
+              {"parameters", ParameterNames(*study)},
               {"trial_count", posterior.row.trial_count},
               {"created_unix_ms", posterior.row.created_unix_ms},
               {"next_t", posterior.snapshot.value("next_t", 1)},
@@ -245,14 +246,30 @@ Result<json> StudyShowJson(storage::ServerStore* store, const std::string& name)
   return json{{"study", show}};
 }
 
-Result<json> TrialsJson(storage::ServerStore* store, const std::string& name) {
+Result<json> TrialsJson(storage::ServerStore* store, const std::string& name, const TrialFilter& filter) {
   Result<storage::StudyRow> study = RequireStudy(store, name);
   if (!study.ok()) return study.status();
   Result<std::vector<TrialRow>> trials = store->TrialsOfStudy(study->id);
   if (!trials.ok()) return trials.status();
+  std::vector<const TrialRow*> chosen;
+  for (const TrialRow& trial : *trials) {
+    if (!filter.state.empty() && storage::TrialStateName(trial.state) != filter.state) continue;
+    if (!filter.agent_id.empty() && trial.agent_id != filter.agent_id) continue;
+    if (filter.since_unix_ms && trial.issued_unix_ms < *filter.since_unix_ms) continue;
+    chosen.push_back(&trial);
+  }
+  if (filter.sort == "cost") {
+    // Lowest cost first; trials without one after them, in issue order.
+    std::stable_sort(chosen.begin(), chosen.end(), [](const TrialRow* a, const TrialRow* b) {
+      if (a->metrics.has_value() != b->metrics.has_value()) return a->metrics.has_value();
+      return a->metrics && a->metrics->cost < b->metrics->cost;
+    });
+  }
+  if (filter.limit > 0 && chosen.size() > static_cast<std::size_t>(filter.limit))
+    chosen.resize(static_cast<std::size_t>(filter.limit));
   const std::vector<std::string> names = ParameterNames(*study);
   json list = json::array();
-  for (const TrialRow& trial : *trials) list.push_back(TrialJson(trial, names));
+  for (const TrialRow* trial : chosen) list.push_back(TrialJson(*trial, names));
   return json{{"study", study->name}, {"parameters", names}, {"trials", list}};
 }
 
@@ -263,6 +280,7 @@ Result<json> BestJson(storage::ServerStore* store, const std::string& name) {
   if (!trials.ok()) return trials.status();
   const Progress progress = Summarise(*trials);
   json best = {{"study", study->name},
+                {"parameters", ParameterNames(*study)},
                {"best", progress.best ? TrialJson(*progress.best, ParameterNames(*study)) : json(nullptr)},
                {"basis", "lowest_cost"}};
   if (study->algorithm != "ucl") return best;
@@ -293,12 +311,13 @@ Result<json> BestJson(storage::ServerStore* store, const std::string& name) {
   return best;
 }
 
-Result<json> AgentsJson(storage::ServerStore* store) {
+Result<json> AgentsJson(storage::ServerStore* store, bool include_gone) {
   Result<std::vector<storage::AgentRow>> agents = store->ListAgents();
   if (!agents.ok()) return agents.status();
   json list = json::array();
   for (const storage::AgentRow& agent : *agents)
-    list.push_back({{"id", agent.id},
+    if (agent.connected || include_gone)
+      list.push_back({{"id", agent.id},
                     {"kind", agent.kind},
                     {"host", agent.host},
                     {"pid", agent.pid},

@@ -6,6 +6,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
+#include <optional>
 #include <string>
 
 #include "gait/status.h"
@@ -18,8 +20,17 @@ namespace gaitopt::query {
 Result<nlohmann::json> StudyListJson(storage::ServerStore* store, bool include_archived = false);
 // {"study": {..., "progress": {...}, "best": trial|null, "config": {...}}}
 Result<nlohmann::json> StudyShowJson(storage::ServerStore* store, const std::string& name);
-// {"study": name, "parameters": [names], "trials": [trial, ...]} in issue order
-Result<nlohmann::json> TrialsJson(storage::ServerStore* store, const std::string& name);
+// Which trials `trials` gives: all by default, in issue order.
+struct TrialFilter {
+  std::string state;     // only trials in this state (issued, completed, failed, abandoned)
+  std::string agent_id;  // only this agent's
+  std::optional<std::int64_t> since_unix_ms;  // only those issued at or after
+  std::string sort = "seq";  // "seq" (issue order) or "cost" (lowest first, trials without a cost last)
+  int limit = 0;             // at most this many (the first after sorting); 0 for all
+};
+// {"study": name, "parameters": [names], "trials": [trial, ...]}
+Result<nlohmann::json> TrialsJson(storage::ServerStore* store, const std::string& name,
+                                  const TrialFilter& filter = {});
 // {"study": name, "best": trial|null}: the completed trial with the lowest cost. A ucl study adds
 // "basis": "posterior_mean" and "posterior_best": the arm with the highest posterior mean reward (see
 // PosteriorJson) with "observed": {"trials", "mean_cost", "mean_specific_resistance"} of its completed
@@ -33,7 +44,8 @@ Result<nlohmann::json> BestJson(storage::ServerStore* store, const std::string& 
 Result<nlohmann::json> PosteriorJson(storage::ServerStore* store, const std::string& name, int top);
 // {"agents": [ {id, kind, host, pid, version, state, study, current_trial, connected, first_seen_unix_ms,
 // last_seen_unix_ms}, ... ]}
-Result<nlohmann::json> AgentsJson(storage::ServerStore* store);
+// Only connected agents unless include_gone.
+Result<nlohmann::json> AgentsJson(storage::ServerStore* store, bool include_gone = false);
 // One trial's stored samples and what its plots need: {"study": name, "parameter_names": [space order],
 // "trial": trial, "gait": {frequency_hz, duty, sweep_rad, offset_rad, leg_phase_rad}, "cost_settings":
 // {alpha, harmonics, window_hz, settle_s}, "trace": {sample_rate_hz, samples, t_s, z_m, x_m, y_m}}.

@@ -49,7 +49,7 @@ struct LoadedStudy {
 Result<LoadedStudy> LoadStudy(storage::ServerStore* store, const std::string& name) {
   Result<std::optional<storage::StudyRow>> study = store->FindStudy(name);
   if (!study.ok()) return study.status();
-  if (!study->has_value()) return Status::NotFound("no study named '" + name + "'");
+  if (!study->has_value()) return store->NoStudyNamed(name);
   Result<std::vector<storage::TrialRow>> trials = store->TrialsOfStudy((*study)->id);
   if (!trials.ok()) return trials.status();
   return LoadedStudy{**study, *trials};

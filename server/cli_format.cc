@@ -72,29 +72,42 @@ std::string Csv(const std::vector<std::vector<std::string>>& rows) {
   return out.str();
 }
 
-std::string Parameters(const json& trial) {
+// "duty=0.5 sweep_rad=1.2 offset_rad=0.1": a gait's parameters in the study's space order (`names`),
+// any others after them.
+std::string Parameters(const json& parameters, const json& names) {
   std::string text;
-  for (auto it = trial.at("parameters").begin(); it != trial.at("parameters").end(); ++it)
-    text += (text.empty() ? "" : " ") + it.key() + "=" + Number(it.value(), "%.5g");
+  std::vector<std::string> done;
+  const auto add = [&](const std::string& name) {
+    if (!parameters.contains(name) || std::find(done.begin(), done.end(), name) != done.end()) return;
+    text += (text.empty() ? "" : " ") + name + "=" + Number(parameters.at(name), "%.5g");
+    done.push_back(name);
+  };
+  if (names.is_array())
+    for (const json& name : names)
+      if (name.is_string()) add(name.get<std::string>());
+  for (auto it = parameters.begin(); it != parameters.end(); ++it) add(it.key());
   return text;
 }
 
-std::string BestLine(const json& best) {
+// The space order of a study show answer's config.
+json SpaceNames(const json& study) {
+  json names = json::array();
+  if (study.contains("config") && study.at("config").contains("space"))
+    for (const json& range : study.at("config").at("space")) names.push_back(range.value("name", ""));
+  return names;
+}
+
+std::string BestLine(const json& best, const json& names) {
   if (best.is_null()) return "none yet\n";
   std::ostringstream out;
   out << "trial " << best.at("id") << " (#" << best.at("seq") << "): cost " << Number(best.at("cost"), "%.5g")
       << ", speed " << Number(best.at("speed_mps"), "%.3f") << " m/s, harmonic score "
       << Number(best.at("harmonic_score"), "%.4g") << ", specific resistance "
-      << Number(best.at("specific_resistance"), "%.3g") << "\n  gait: " << Parameters(best) << "\n";
+      << Number(best.at("specific_resistance"), "%.3g") << "\n  gait: " << Parameters(best.at("parameters"), names) << "\n";
   return out.str();
 }
 
-std::string ArmParameters(const json& arm) {
-  std::string text;
-  for (auto it = arm.at("parameters").begin(); it != arm.at("parameters").end(); ++it)
-    text += (text.empty() ? "" : " ") + it.key() + "=" + Number(it.value(), "%.5g");
-  return text;
-}
+std::string ArmParameters(const json& arm, const json& names) { return Parameters(arm.at("parameters"), names); }
 
 std::string Hyperparameters(const json& hyper) {
   std::ostringstream out;
@@ -109,30 +122,34 @@ std::string Hyperparameters(const json& hyper) {
 }
 
 std::string Posterior(const json& answer) {
+  const json names = answer.value("parameters", json::array());
   std::ostringstream out;
   out << "posterior of study " << Text(answer.at("study")) << " after " << answer.at("trial_count")
       << " observations (" << answer.at("arms_total") << " arms; next ask t = " << answer.at("next_t")
       << ", quantile " << Number(answer.at("quantile"), "%.4g") << ", " << answer.at("pending").size()
       << " pending)\n";
   out << Hyperparameters(answer.at("hyperparameters"));
-  out << "arms by UCL index Q = mean + sd * quantile on the reward R = -C (higher is better), in cost units "
-         "where it says cost:\n";
-  std::vector<std::vector<std::string>> rows = {{"RANK", "ARM", "GAIT", "MEAN COST", "SD", "UCL (REWARD)", "RUNS"}};
+  out << "arms by UCL index Q = mean + sd * quantile of the reward R = -C, shown as the cost -Q so that every "
+         "column reads lower is better:\n";
+  std::vector<std::vector<std::string>> rows = {
+      {"RANK", "ARM", "GAIT", "MEAN COST (lower better)", "SD", "UCL AS COST -Q (lower better)", "RUNS"}};
   int rank = 0;
   for (const json& arm : answer.at("arms"))
-    rows.push_back({std::to_string(++rank), arm.at("arm").dump(), ArmParameters(arm), Number(arm.at("mean_cost"), "%.5g"),
-                    Number(arm.at("sd_reward"), "%.4g"), Number(arm.at("ucl_reward"), "%.5g"),
+    rows.push_back({std::to_string(++rank), arm.at("arm").dump(), ArmParameters(arm, names),
+                    Number(arm.at("mean_cost"), "%.5g"), Number(arm.at("sd_reward"), "%.4g"),
+                    arm.at("ucl_reward").is_number() ? Number(json(-arm.at("ucl_reward").get<double>()), "%.5g") : "-",
                     arm.at("observations").dump()});
   out << Table(rows);
   const json& best = answer.at("best_mean");
-  out << "best posterior mean: arm " << best.at("arm") << " (" << ArmParameters(best) << "), mean cost "
+  out << "best posterior mean: arm " << best.at("arm") << " (" << ArmParameters(best, names) << "), mean cost "
       << Number(best.at("mean_cost"), "%.5g") << " +- " << Number(best.at("sd_reward"), "%.4g") << "\n";
   return out.str();
 }
 
 std::string Best(const json& answer) {
+  const json names = answer.value("parameters", json::array());
   if (answer.value("basis", "") != "posterior_mean")
-    return "best gait of study " + Text(answer.at("study")) + ": " + BestLine(answer.at("best"));
+    return "best gait of study " + Text(answer.at("study")) + ": " + BestLine(answer.at("best"), names);
   std::ostringstream out;
   const json& arm = answer.at("posterior_best");
   out << "best gait of study " << Text(answer.at("study")) << " by posterior mean (ucl): ";
@@ -143,9 +160,9 @@ std::string Best(const json& answer) {
     out << "arm " << arm.at("arm") << ", posterior mean cost " << Number(arm.at("mean_cost"), "%.5g") << " +- "
         << Number(arm.at("sd_reward"), "%.4g") << "; " << observed.at("trials") << " trial(s) run there, mean cost "
         << Number(observed.at("mean_cost"), "%.5g") << ", specific resistance "
-        << Number(observed.at("mean_specific_resistance"), "%.3g") << "\n  gait: " << ArmParameters(arm) << "\n";
+        << Number(observed.at("mean_specific_resistance"), "%.3g") << "\n  gait: " << ArmParameters(arm, names) << "\n";
   }
-  out << "lowest-cost trial: " << BestLine(answer.at("best"));
+  out << "lowest-cost trial: " << BestLine(answer.at("best"), names);
   return out.str();
 }
 
@@ -177,7 +194,7 @@ std::string StudyShow(const json& answer) {
       << progress.at("issued") << " running, " << progress.at("failed") << " failed, " << progress.at("abandoned")
       << " abandoned\n";
   out << "created: " << Time(study.at("created_unix_ms")) << "\n";
-  out << "best so far: " << BestLine(study.at("best"));
+  out << "best so far: " << BestLine(study.at("best"), SpaceNames(study));
   if (study.contains("calibration") && !study.at("calibration").is_null()) {
     const json& calibration = study.at("calibration");
     out << "simulator calibration (eq. 1, from " << calibration.at("samples") << " trials, rms "

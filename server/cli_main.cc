@@ -2,7 +2,9 @@
 // gaitopt-server, or straight from the database file with --db when no server runs (read-only).
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 #include <sstream>
 
@@ -63,7 +65,9 @@ struct Command {
   CLI::App* archive = nullptr;
   CLI::App* unarchive = nullptr;
   CLI::App* remove = nullptr;
-  bool all = false, yes = false;
+  bool all = false, yes = false, agents_all = false;
+  std::string trial_state, trial_agent, trial_since, trial_sort = "seq";
+  int trial_limit = 0;
   int budget = 0;
   std::string new_name;
   std::vector<std::string> sets;
@@ -123,6 +127,15 @@ void AddHistoryCommands(CLI::App& app, CliOptions* cli, Command* command) {
   command->trials = app.add_subcommand("trials", "every trial of a study");
   command->trials->add_option("NAME", command->name, "study name")->required();
   command->trials->add_flag("--csv", cli->csv_output, "print CSV");
+  command->trials->add_option("--state", command->trial_state, "only trials in this state")
+      ->check(CLI::IsMember({"issued", "completed", "failed", "abandoned"}));
+  command->trials->add_option("--agent", command->trial_agent, "only this agent's trials");
+  command->trials->add_option("--since", command->trial_since,
+                              "only trials issued since: 2026-12-16T14:00:00Z (UTC), unix ms, or 30m / 2h / 1d ago");
+  command->trials->add_option("--sort", command->trial_sort, "seq (issue order, default) or cost (lowest first)")
+      ->check(CLI::IsMember({"seq", "cost"}));
+  command->trials->add_option("--limit", command->trial_limit, "at most this many (the first after sorting)")
+      ->check(CLI::PositiveNumber);
   command->best = app.add_subcommand("best", "the best gait of a study");
   command->best->add_option("NAME", command->name, "study name")->required();
   command->posterior =
@@ -132,7 +145,8 @@ void AddHistoryCommands(CLI::App& app, CliOptions* cli, Command* command) {
       command->posterior->add_option("--top", cli->posterior_top, "show the K arms with the largest UCL index (10)")
           ->check(CLI::PositiveNumber);
   command->posterior->add_flag("--all", cli->posterior_all, "show every arm")->excludes(top);
-  command->agents = app.add_subcommand("agents", "agents the server has seen");
+  command->agents = app.add_subcommand("agents", "agents connected to the server");
+  command->agents->add_flag("--all", command->agents_all, "agents that are gone too");
   command->events = app.add_subcommand("events", "the audit log, optionally of one study");
   command->events->add_option("NAME", command->name, "study name");
 }
@@ -202,6 +216,28 @@ struct Request {
 
 std::string TraceCsv(const json& answer);
 
+// --since: "2026-12-16T14:00:00Z" (UTC; the Z may be left out), unix milliseconds, or "30m", "2h", "1d"
+// (that long ago).
+Result<std::int64_t> ParseSince(const std::string& text) {
+  const std::int64_t now_ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  std::size_t used = 0;
+  try {
+    const long long number = std::stoll(text, &used);
+    if (used == text.size()) return static_cast<std::int64_t>(number);
+    const std::string unit = text.substr(used);
+    const long long unit_ms = unit == "s" ? 1000 : unit == "m" ? 60'000 : unit == "h" ? 3'600'000 : unit == "d" ? 86'400'000 : 0;
+    if (unit_ms > 0 && number >= 0) return now_ms - number * unit_ms;
+  } catch (const std::exception&) {
+  }
+  std::tm tm{};
+  std::istringstream in(text);
+  in >> std::get_time(&tm, "%Y-%m-%dT%H:%M:%S");
+  if (!in.fail() && (in.peek() == EOF || (in.get() == 'Z' && in.peek() == EOF)))
+    return static_cast<std::int64_t>(timegm(&tm)) * 1000;
+  return Status::InvalidArgument("--since " + text + ": expected 2026-12-16T14:00:00Z, unix milliseconds, or 30m, 2h, 1d");
+}
+
 // The request for the subcommand given on the parsed command line app. Fails when the study file of
 // `study create` cannot be read.
 Result<Request> RequestOf(const CLI::App& app, const Command& command, const CliOptions& cli) {
@@ -223,6 +259,20 @@ Result<Request> RequestOf(const CLI::App& app, const Command& command, const Cli
     body = {{"trial_id", command.trial_id}};
   } else if (*command.plot_history) {
     request.verb = "trials";
+  } else if (*command.trials) {
+    request.verb = "trials";
+    if (!command.trial_state.empty()) body["state"] = command.trial_state;
+    if (!command.trial_agent.empty()) body["agent"] = command.trial_agent;
+    if (command.trial_sort != "seq") body["sort"] = command.trial_sort;
+    if (command.trial_limit > 0) body["limit"] = command.trial_limit;
+    if (!command.trial_since.empty()) {
+      Result<std::int64_t> since = ParseSince(command.trial_since);
+      if (!since.ok()) return since.status();
+      body["since_unix_ms"] = *since;
+    }
+  } else if (*command.agents) {
+    request.verb = "agents";
+    if (command.agents_all) body["all"] = true;
   } else if (*command.list) {
     request.verb = "study.list";
     if (command.all) body["all"] = true;

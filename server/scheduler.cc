@@ -178,7 +178,7 @@ Result<PriorData> Scheduler::LoadPrior(const StudyConfig& config) {
   const std::string where = "study file: prior.study: ";
   Result<std::optional<storage::StudyRow>> row = store_->FindStudy(*config.prior_study);
   if (!row.ok()) return row.status();
-  if (!row->has_value()) return Status::NotFound(where + "no study named '" + *config.prior_study + "'");
+  if (!row->has_value()) return store_->NoStudyNamed(*config.prior_study, where);
   if ((*row)->state != storage::StudyState::kCompleted)
     return Status::FailedPrecondition(where + "study '" + *config.prior_study + "' is still running; a prior must be complete");
   Result<StudyConfig> prior_config = ParseStudy((*row)->config_json);
@@ -255,7 +255,7 @@ WorkDecision Scheduler::RequestWork(const std::string& agent_id, const std::stri
   WorkDecision decision;
   StudyRuntime* runtime = Find(study);
   if (runtime == nullptr) {
-    decision.reason = "no study named '" + study + "'";
+    decision.reason = store_->NoStudyNamed(study).message();
     return decision;
   }
   Result<std::optional<TrialRow>> earlier = store_->FindTrialForRequest(agent_id, request_seq);
@@ -332,7 +332,7 @@ WorkDecision Scheduler::Issue(StudyRuntime* runtime, const std::string& agent_id
   const auto lease_ms =
       static_cast<std::int64_t>((runtime->config.trial.duration_s + runtime->config.trial.lease_grace_s) * 1000.0);
   storage::NewTrial trial{runtime->row.id, *point,   agent_id, request_seq, NewLeaseToken(), now_unix_ms + lease_ms,
-                          now_unix_ms,     retry_of};
+                          now_unix_ms,     retry_of, runtime->config.ParameterNames()};
   Result<TrialRow> issued = store_->InsertIssuedTrial(trial);
   if (!issued.ok()) {
     // Nothing was recorded: the optimiser has asked for a point the database does not know, so it is
@@ -509,7 +509,7 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
 
 Result<Scheduler::StudyRuntime*> Scheduler::Require(const std::string& study) {
   StudyRuntime* runtime = Find(study);
-  if (runtime == nullptr) return Status::NotFound("no study named '" + study + "'");
+  if (runtime == nullptr) return store_->NoStudyNamed(study);
   return runtime;
 }
 

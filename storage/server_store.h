@@ -84,6 +84,7 @@ struct NewTrial {
   std::int64_t deadline_unix_ms = 0;
   std::int64_t issued_unix_ms = 0;
   std::optional<std::int64_t> retry_of;
+  std::vector<std::string> parameter_names;  // the space's, for the event's detail ("duty=0.5 ...")
 };
 
 struct AgentRow {
@@ -152,6 +153,8 @@ class ServerStore {
   Result<std::vector<StudyRow>> ListStudies();
   Result<std::optional<StudyRow>> FindStudy(const std::string& name);
   Result<std::optional<StudyRow>> FindStudyById(std::int64_t id);
+  // "no study named 'x'", with the names near it ("; did you mean 'y'?"): NotFound for a name not found.
+  Status NoStudyNamed(const std::string& name, const std::string& prefix = "");
 
   // Trials. InsertIssuedTrial records the trial and its lease (and the event) in one transaction,
   // before the assignment is sent.

@@ -2,6 +2,7 @@
 #include "storage/detail/rows.h"
 #include "storage/detail/sqlite.h"
 #include "storage/server_store.h"
+#include "gait/did_you_mean.h"
 
 namespace gaitopt::storage {
 
@@ -50,6 +51,13 @@ Result<std::optional<StudyRow>> ServerStore::FindStudyById(std::int64_t id) {
   Result<Statement*> query = db_->Bound(std::string("SELECT ") + kStudyColumns + " FROM studies WHERE id = ?", id);
   if (!query.ok()) return query.status();
   return detail::QueryOne(*query, detail::ReadStudy);
+}
+
+Status ServerStore::NoStudyNamed(const std::string& name, const std::string& prefix) {
+  std::vector<std::string> names;
+  if (Result<std::vector<StudyRow>> studies = ListStudies(); studies.ok())
+    for (const StudyRow& study : *studies) names.push_back(study.name);
+  return Status::NotFound(prefix + "no study named '" + name + "'" + DidYouMean(name, names));
 }
 
 Status ServerStore::FinishStudy(std::int64_t study_id, const std::string& reason, std::int64_t now_unix_ms) {

@@ -1,5 +1,6 @@
 // ServerStore: the trials and traces tables, and the study's ask/tell step counter.
 #include <cstdio>
+#include <sstream>
 
 #include "storage/detail/rows.h"
 #include "storage/detail/sqlite.h"
@@ -71,9 +72,18 @@ Result<TrialRow> ServerStore::InsertIssuedTrial(const NewTrial& trial) {
   issued.issued_unix_ms = trial.issued_unix_ms;
   issued.retry_of = trial.retry_of;
   issued.ask_step = *step;
-  EventRow event{0, trial.issued_unix_ms, trial.study_id, issued.id, trial.agent_id, "trial_issued",
-                 "seq " + std::to_string(issued.seq) + " parameters " + detail::EncodeParameters(trial.parameters) +
-                     (trial.retry_of ? " (retry of trial " + std::to_string(*trial.retry_of) + ")" : "")};
+  // The event is for people: named parameters with six significant digits (the trial row has them exact).
+  std::ostringstream detail;
+  detail.precision(6);
+  detail << "seq " << issued.seq << ":";
+  for (std::size_t i = 0; i < trial.parameters.size(); ++i) {
+    detail << " ";
+    if (i < trial.parameter_names.size()) detail << trial.parameter_names[i];
+    else detail << "p" << i;
+    detail << "=" << trial.parameters[i];
+  }
+  if (trial.retry_of) detail << " (retry of trial " << *trial.retry_of << ")";
+  EventRow event{0, trial.issued_unix_ms, trial.study_id, issued.id, trial.agent_id, "trial_issued", detail.str()};
   if (Status recorded = InsertEvent(event); !recorded.ok()) return recorded;
   if (Status committed = transaction.Commit(); !committed.ok()) return committed;
   return issued;

@@ -1,8 +1,11 @@
-"""Managing studies from the command line against a running server: `study validate` checks a file
+"""Managing studies from the command line against a running server, and the command line's manners: `study validate` checks a file
 offline with the server's own messages; `study stop` keeps a running agent waiting without new trials
 and `study resume` lets it finish; `study extend` runs a completed study again; `study clone --set` makes
 a changed copy; `study archive` hides a study from `study list` (`--all` shows it); `study delete` wants
---yes and then removes the study and its data. Each is recorded in the audit log with who asked."""
+--yes and then removes the study and its data. Each is recorded in the audit log with who asked.
+`trials` filters and sorts; `agents` lists connected agents (`--all` those gone too); a mistyped command,
+flag or study name gets what was probably meant; a bare `gaitopt` lists the commands; `--version` names
+the program, version, commit and Cyclone DDS."""
 
 import json
 import os
@@ -43,6 +46,32 @@ def main(cluster):
     agent = cluster.start_sim("managed", "sim-1")
     cluster.wait_for(lambda: cluster.study_progress("managed")["completed"] == 6, 60, "the extended study to complete")
     assert agent.wait(timeout=30) == 0
+
+    # trials: filters, sort and limit, against what is stored.
+    stored = cluster.query("SELECT t.id, t.cost FROM trials t JOIN studies s ON s.id = t.study_id "
+                           "WHERE s.name = 'managed' AND t.state = 'completed' ORDER BY t.cost LIMIT 2")
+    cheapest = cluster.cli_json("trials", "managed", "--state", "completed", "--sort", "cost", "--limit", "2")["trials"]
+    assert [(t["id"], t["cost"]) for t in cheapest] == stored, (cheapest, stored)
+    assert len(cluster.cli_json("trials", "managed", "--agent", "sim-1", "--since", "1h")["trials"]) == 6
+    assert cluster.cli_json("trials", "managed", "--agent", "nobody")["trials"] == []
+    assert cluster.cli_json("trials", "managed", "--since", "2999-01-01T00:00:00Z")["trials"] == []
+    bad_since = cluster.cli("trials", "managed", "--since", "yesterday", check=False)
+    assert bad_since.returncode == 1 and "--since yesterday: expected" in bad_since.stderr
+    # agents: the agent has gone (its process ended), so only --all lists it.
+    cluster.wait_for(lambda: cluster.cli_json("agents")["agents"] == [], 20, "the finished agent to be gone")
+    assert [a["id"] for a in cluster.cli_json("agents", "--all")["agents"]] == ["sim-1"]
+    # Mistakes get what was meant.
+    for args, expect in ((("trial", "managed"), "'trial' is not a command; did you mean 'trials'?"),
+                         (("trials", "managed", "--cvs"), "did you mean '--csv'?"),
+                         (("study", "lst"), "'lst' is not a command of 'study'; did you mean 'list'?"),
+                         (("study", "show", "manged"), "no study named 'manged'; did you mean 'managed'?")):
+        result = cluster.cli(*args, check=False)
+        assert result.returncode in (1, 2) and expect in result.stderr, (args, result.returncode, result.stderr)
+    assert cluster.cli("trial", check=False).returncode == 2
+    bare = cluster.cli(check=False)
+    assert bare.returncode == 2 and "Subcommands:" in bare.stderr and "trials" in bare.stderr, bare.stderr
+    version = cluster.cli("--version").stdout
+    assert version.startswith("gaitopt 0.1.0 (git ") and "Cyclone DDS 0.10" in version, version
 
     clone = cluster.cli_json("study", "clone", "managed", "managed-long", "--set", "budget=2", "--set",
                              "trial.duration_s=3")["study"]

@@ -58,7 +58,7 @@ class ServerStoreTest : public ::testing::TestWithParam<bool> {
     return created.ok() ? *created : StudyRow{};
   }
   TrialRow Issue(std::int64_t study_id, const std::string& agent, std::int64_t request_seq) {
-    NewTrial trial{study_id, {0.5, 1.25, -0.125}, agent, request_seq, 0xfedcba9876543210ULL, 5000, 1000, {}};
+    NewTrial trial{study_id, {0.5, 1.25, -0.125}, agent, request_seq, 0xfedcba9876543210ULL, 5000, 1000, {}, {"duty", "sweep_rad", "offset_rad"}};
     Result<TrialRow> issued = store_->InsertIssuedTrial(trial);
     EXPECT_TRUE(issued.ok()) << issued.message();
     return issued.ok() ? *issued : TrialRow{};
@@ -165,6 +165,7 @@ TEST_P(ServerStoreTest, AbandonedTrialKeepsReasonAndEventsTellTheStory) {
   ASSERT_EQ(events->size(), 3u);
   EXPECT_EQ((*events)[0].kind, "study_created");
   EXPECT_EQ((*events)[1].kind, "trial_issued");
+  EXPECT_EQ((*events)[1].detail, "seq 1: duty=0.5 sweep_rad=1.25 offset_rad=-0.125");  // named, readable
   EXPECT_EQ((*events)[2].kind, "trial_abandoned");
 }
 
