@@ -212,7 +212,10 @@ Status AgentRuntime::Deliver(const storage::OutboxEntry& entry, const std::atomi
           return marked;
         if (ack.msg.accepted) {
           ++summary->results_accepted;
-          spdlog::info("trial {}: accepted by the server after {} send(s){}{}", entry.trial_id, sends,
+          if (entry.outcome.kind == OutcomeKind::kFailed) ++summary->trials_failed;
+          if (entry.outcome.kind == OutcomeKind::kAborted) ++summary->trials_aborted;
+          spdlog::info("trial {}: accepted by the server after {} send(s){}{}{}", entry.trial_id, sends,
+                       ack.msg.cost ? fmt::format(", cost {:.5g} (lower is better)", *ack.msg.cost) : "",
                        ack.msg.reason.empty() ? "" : ": ", ack.msg.reason);
         } else {
           ++summary->results_rejected;

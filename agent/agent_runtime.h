@@ -37,9 +37,18 @@ struct AgentOptions {
 
 struct AgentSummary {
   int trials_run = 0;
-  int results_accepted = 0;
+  int results_accepted = 0;  // acknowledged by the server, of which:
+  int trials_failed = 0;     //   ended as failed (no cost)
+  int trials_aborted = 0;    //   stopped before their end (the point runs again)
   int results_rejected = 0;
   bool study_complete = false;
+
+  // "4 accepted (1 failed, 0 aborted), 0 rejected; study complete"
+  std::string Describe() const {
+    return std::to_string(results_accepted) + " accepted (" + std::to_string(results_accepted - trials_failed - trials_aborted) +
+           " completed, " + std::to_string(trials_failed) + " failed, " + std::to_string(trials_aborted) +
+           " aborted), " + std::to_string(results_rejected) + " rejected" + (study_complete ? "; study complete" : "");
+  }
 };
 
 class AgentRuntime {

@@ -228,9 +228,12 @@ struct Wire<ResultAckMsg> {
     c->accepted = m.accepted;
     c->reason = Borrow(m.reason);
     c->retry_later = m.retry_later;
+    c->has_cost = m.cost.has_value();
+    c->cost = m.cost.value_or(0.0);
   }
   static ResultAckMsg FromWire(const C& c) {
-    return {Copy(c.agent_id), c.trial_id, c.accepted, Copy(c.reason), c.retry_later};
+    return {Copy(c.agent_id), c.trial_id, c.accepted, Copy(c.reason), c.retry_later,
+            c.has_cost ? std::optional<double>(c.cost) : std::nullopt};
   }
 };
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -76,6 +77,7 @@ struct ResultAckMsg {
   bool accepted = false;
   std::string reason;
   bool retry_later = false;  // the server could not store the result now (full disk): keep it, send it again
+  std::optional<double> cost;  // a completed trial's cost as the server scored it
 };
 
 // A control verb for the server. Verbs that only read (IsQueryVerb) travel as QueryRequestMsg on

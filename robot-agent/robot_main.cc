@@ -86,8 +86,7 @@ int RunAgent(const RobotOptions& run, agent::Body* body, std::shared_ptr<wire::P
     std::cerr << "gaitopt-robot: " << summary.message() << "\n";
     return 1;
   }
-  spdlog::info("agent {} ran {} trial(s): {} accepted, {} rejected{}", options.agent_id, summary->trials_run,
-               summary->results_accepted, summary->results_rejected, summary->study_complete ? "; study complete" : "");
+  spdlog::info("agent {} ran {} trial(s): {}", options.agent_id, summary->trials_run, summary->Describe());
   return 0;
 }
 

@@ -460,7 +460,9 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
     storage::EventRow event{0, now_unix_ms, trial.study_id, trial.id, result.agent_id, "result_duplicate",
                             "already completed; acknowledged again, nothing changed"};
     (void)store_->RecordEvent(event);
-    return ResultDecision{true, true, "duplicate: trial already completed", false};
+    ResultDecision duplicate{true, true, "duplicate: trial already completed", false, false, std::nullopt};
+    if (trial.metrics) duplicate.cost = trial.metrics->cost;
+    return duplicate;
   }
   if (trial.state != TrialState::kIssued)
     return Reject(result, trial.study_id,
@@ -469,7 +471,7 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   if (result.outcome.kind == OutcomeKind::kAborted) {
     // A safety stop or the operator ended the trial: its point says nothing about the gait, run it again.
     Abandon(trial, "aborted by agent: " + result.outcome.reason, now_unix_ms);
-    return ResultDecision{true, false, "aborted: the point will run again", false};
+    return ResultDecision{true, false, "aborted: the point will run again", false, false, std::nullopt};
   }
   if (result.outcome.kind == OutcomeKind::kFailed) {
     if (Status ended = store_->EndTrial(trial.id, TrialState::kFailed, "failed on agent: " + result.outcome.reason, now_unix_ms);
@@ -479,7 +481,7 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
     results_waiting_.erase(trial.id);
     runtime->optimizer->TellFailed(trial.parameters);
     SnapshotPosterior(*runtime, now_unix_ms);
-    return ResultDecision{true, false, "failure recorded", false};
+    return ResultDecision{true, false, "failure recorded", false, false, std::nullopt};
   }
   const StudyConfig& config = runtime->config;
   if (Status valid = ValidateTrace(result, config); !valid.ok())
@@ -504,7 +506,9 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   runtime->optimizer->Tell(trial.parameters, metrics.cost);
   SnapshotPosterior(*runtime, now_unix_ms);
   if (*completed) runtime->row.state = storage::StudyState::kCompleted;
-  return ResultDecision{true, false, "", *completed};
+  ResultDecision accepted{true, false, "", *completed, false, std::nullopt};
+  accepted.cost = metrics.cost;
+  return accepted;
 }
 
 Result<Scheduler::StudyRuntime*> Scheduler::Require(const std::string& study) {

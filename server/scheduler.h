@@ -48,6 +48,7 @@ struct ResultDecision {
   // failing file). The agent keeps the result and sends it again; the trial's lease does not run out
   // meanwhile.
   bool retry_later = false;
+  std::optional<double> cost;  // the stored cost of a completed trial (also told again for a duplicate)
 };
 
 class Scheduler {

@@ -280,7 +280,8 @@ void Service::OnResults() {
       // A forger is told so in its own partition; a result whose writer is gone has no one to tell.
       if (!sender.ok()) continue;
       const std::string reason = "the result names agent " + msg.agent_id + " but was sent by agent " + *sender;
-      if (Status written = ack_writers_.Write(*sender, {msg.agent_id, msg.trial_id, false, reason, false}); !written.ok())
+      if (Status written = ack_writers_.Write(*sender, {msg.agent_id, msg.trial_id, false, reason, false, std::nullopt});
+          !written.ok())
         spdlog::error("ack to {}: {}", *sender, written.message());
       continue;
     }
@@ -292,7 +293,8 @@ void Service::OnResults() {
       spdlog::warn("trial {} from {}: rejected: {}", msg.trial_id, msg.agent_id, decision.reason);
     }
     if (decision.study_completed) spdlog::info("study {} completed its budget", msg.study);
-    wire::ResultAckMsg ack{msg.agent_id, msg.trial_id, decision.accepted, decision.reason, decision.retry_later};
+    wire::ResultAckMsg ack{msg.agent_id, msg.trial_id, decision.accepted, decision.reason, decision.retry_later,
+                           decision.cost};
     if (Status written = ack_writers_.Write(msg.agent_id, ack); !written.ok())
       spdlog::error("ack to {}: {}", msg.agent_id, written.message());
   }

@@ -250,6 +250,8 @@ struct Emulator::RunClock {
   std::chrono::system_clock::time_point system_start = std::chrono::system_clock::now();
   double lateness_sum_s = 0.0;
   std::int64_t lateness_count = 0;
+  double next_behind_report_s = 0.0;  // WarnWhenBehind: when it may speak next, and what it told so far
+  std::int64_t overruns_reported = 0;
 };
 
 Status Emulator::AdvanceTo(double at_s, const RunClock& clock) {
@@ -285,6 +287,20 @@ Status Emulator::ServePublications(double now_s, RunClock* clock, EmulatorStats*
   }
 }
 
+void Emulator::WarnWhenBehind(double now_s, const EmulatorStats& stats, RunClock* clock) const {
+  // Once per kBehindReportS at most, and only for the deadlines skipped since the last report: a loaded
+  // host makes the robot agent's feedback late, and whoever runs the emulator should hear of it now.
+  constexpr double kBehindReportS = 5.0;
+  if (now_s < clock->next_behind_report_s) return;
+  clock->next_behind_report_s = now_s + kBehindReportS;
+  const std::int64_t skipped = stats.overruns - clock->overruns_reported;
+  clock->overruns_reported = stats.overruns;
+  if (skipped > 0)
+    spdlog::warn("falling behind real time: {} deadlines skipped in the last {:.0f} s (worst wake-up so far {:.1f} ms late); "
+                 "the host is too loaded for the emulated robot",
+                 skipped, kBehindReportS, 1e3 * stats.max_lateness_s);
+}
+
 Result<EmulatorStats> Emulator::Run(const std::atomic<bool>& stop) {
   EmulatorStats stats;
   RunClock clock(options_, model_.time_s());
@@ -302,6 +318,7 @@ Result<EmulatorStats> Emulator::Run(const std::atomic<bool>& stop) {
       TakeCommands(now_s, &stats);
       clock.loop.Served(now_s, &stats.overruns);
     }
+    WarnWhenBehind(now_s, stats, &clock);
   }
   if (io_->record.is_open()) {
     io_->record.flush();

@@ -132,6 +132,8 @@ class Emulator {
   Status AdvanceTo(double at_s, const RunClock& clock);  // physics to at_s of the run's clock
   Status ServePublications(double now_s, RunClock* clock, EmulatorStats* stats);
   void TakeCommands(double now_s, EmulatorStats* stats);
+  // Warns, at most every few seconds, of deadlines skipped since the last warning.
+  void WarnWhenBehind(double now_s, const EmulatorStats& stats, RunClock* clock) const;
   void PublishJointState(const wire::ros2::Time& stamp, EmulatorStats* stats);
   Status PublishPose(const wire::ros2::Time& stamp, EmulatorStats* stats);
 

@@ -47,8 +47,7 @@ int RunAgent(const gaitopt::agent::AgentOptions& options, gaitopt::agent::Body* 
     std::cerr << "gaitopt-sim: " << options.agent_id << ": " << summary.message() << "\n";
     return 1;
   }
-  spdlog::info("agent {} ran {} trial(s): {} accepted, {} rejected{}", options.agent_id, summary->trials_run,
-               summary->results_accepted, summary->results_rejected, summary->study_complete ? "; study complete" : "");
+  spdlog::info("agent {} ran {} trial(s): {}", options.agent_id, summary->trials_run, summary->Describe());
   return 0;
 }
 

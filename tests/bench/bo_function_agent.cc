@@ -393,8 +393,7 @@ int Run(Options options, const gaitopt::program::ProgramOptions& program) {
     std::cerr << "bo_function_agent: " << summary.message() << "\n";
     return 1;
   }
-  spdlog::info("agent {} ran {} trial(s): {} accepted, {} rejected{}", agent.agent_id, summary->trials_run,
-               summary->results_accepted, summary->results_rejected, summary->study_complete ? "; study complete" : "");
+  spdlog::info("agent {} ran {} trial(s): {}", agent.agent_id, summary->trials_run, summary->Describe());
   return summary->results_rejected == 0 ? 0 : 1;
 }
 

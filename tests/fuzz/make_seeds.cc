@@ -93,7 +93,7 @@ void WireSeeds(const fs::path& dir) {
   result.agent_id = "sim-1";
   result.outcome.trace = FuzzTrace();
   put(4, "trial-result", wire::EncodeSample(result));
-  put(5, "result-ack", wire::EncodeSample(wire::ResultAckMsg{"sim-1", 7, false, "lease expired", true}));
+  put(5, "result-ack", wire::EncodeSample(wire::ResultAckMsg{"sim-1", 7, true, "", false, -23.5}));
   put(6, "control-request", wire::EncodeSample(wire::ControlRequestMsg{"cli-1", 1, "trials", R"({"name": "qrhex"})"}));
   put(7, "control-reply", wire::EncodeSample(wire::ControlReplyMsg{"cli-1", 1, true, "", "", "{}"}));
   wire::ros2::Float64MultiArray command;

@@ -70,6 +70,12 @@ def main(cluster):
     config = json.loads(cluster.query("SELECT config_json FROM studies WHERE name = 'plotted'")[0][0])
     settle_s, window_hz = config["trial"]["settle_s"], config["cost"]["window_hz"]
 
+    # The agent logged each trial's cost as the server scored it, and its summary counts the outcomes.
+    log = cluster.log("sim-1")
+    cost = cluster.query("SELECT cost FROM trials WHERE id = ?", (first,))[0][0]
+    assert f"trial {first}: accepted by the server after 1 send(s), cost {cost:.5g} (lower is better)" in log, log
+    assert "4 accepted (4 completed, 0 failed, 0 aborted), 0 rejected; study complete" in log, log
+
     # Export: every sample exactly, as JSON and as CSV.
     exported = cluster.cli_json("trace", str(first))
     assert exported["study"] == "plotted" and exported["trial"]["id"] == first
