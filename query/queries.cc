@@ -39,6 +39,7 @@ json TrialJson(const TrialRow& trial, const std::vector<std::string>& names) {
               {"agent_id", trial.agent_id},
               {"parameters", parameters},
               {"issued_unix_ms", trial.issued_unix_ms},
+              {"deadline_unix_ms", trial.deadline_unix_ms},
               {"finished_unix_ms", Optional(trial.finished_unix_ms)},
               {"retry_of", Optional(trial.retry_of)},
               {"reason", trial.reason}};

@@ -4,7 +4,11 @@
 #include <cstdio>
 #include <ctime>
 #include <fstream>
+#include <memory>
 #include <iomanip>
+#include <thread>
+
+#include <unistd.h>
 #include <iostream>
 #include <sstream>
 
@@ -13,6 +17,7 @@
 #include "program/program.h"
 #include "gait/json_text.h"
 #include "server/cli_format.h"
+#include "server/control_verbs.h"
 #include "query/study_file.h"
 #include "storage/server_store.h"
 #include "study/study.h"
@@ -23,7 +28,16 @@ using nlohmann::json;
 using gaitopt::Result;
 using gaitopt::Status;
 
+// The command line's way to its answers, made on the first question and kept for the next ones (watch
+// asks many): a DDS participant with its control client, or the database file.
+struct Connection {
+  std::unique_ptr<gaitopt::wire::Participant> participant;
+  std::unique_ptr<gaitopt::wire::ControlClient> client;
+  std::unique_ptr<gaitopt::query::StudyFile> file;
+};
+
 struct CliOptions {
+  std::shared_ptr<Connection> connection = std::make_shared<Connection>();
   std::string db_path;
   double timeout_s = 5.0;
   bool json_output = false;
@@ -34,15 +48,24 @@ struct CliOptions {
 
 Result<json> Ask(const gaitopt::program::ProgramOptions& program, const CliOptions& cli, const std::string& verb,
                  const json& body) {
+  // One connection per run of the command line, made on its first question (watch asks many).
+  Connection& connection = *cli.connection;
   if (cli.db_path.empty()) {
-    gaitopt::wire::Participant participant(program.domain_id, program.dds_config);
-    gaitopt::wire::ControlClient client(participant, gaitopt::wire::DefaultClientId("cli"));
-    return client.Ask(verb, body, std::chrono::milliseconds(static_cast<long>(cli.timeout_s * 1000)));
+    if (!connection.client) {
+      connection.participant = std::make_unique<gaitopt::wire::Participant>(program.domain_id, program.dds_config);
+      connection.client =
+          std::make_unique<gaitopt::wire::ControlClient>(*connection.participant, gaitopt::wire::DefaultClientId("cli"));
+    }
+    return connection.client->Ask(verb, body, std::chrono::milliseconds(static_cast<long>(cli.timeout_s * 1000)));
   }
-  if (verb == "study.create") return Status::InvalidArgument("study create needs a running gaitopt-server (--db is read-only)");
-  Result<std::unique_ptr<gaitopt::query::StudyFile>> file = gaitopt::query::StudyFile::Open(cli.db_path);
-  if (!file.ok()) return file.status();
-  return (*file)->Answer(verb, body);
+  if (verb == "study.create" || gaitopt::server::IsManagementVerb(verb))
+    return Status::InvalidArgument(verb + " needs a running gaitopt-server (--db is read-only)");
+  if (!connection.file) {
+    Result<std::unique_ptr<gaitopt::query::StudyFile>> opened = gaitopt::query::StudyFile::Open(cli.db_path);
+    if (!opened.ok()) return opened.status();
+    connection.file = std::move(opened).value();
+  }
+  return connection.file->Answer(verb, body);
 }
 
 Result<json> ReadStudyFile(const std::string& path) {
@@ -80,6 +103,9 @@ struct Command {
   CLI::App* events = nullptr;
   CLI::App* regret = nullptr;
   CLI::App* trace = nullptr;
+  CLI::App* watch = nullptr;
+  double watch_interval_s = 1.0;
+  bool watch_once = false;
   CLI::App* plot = nullptr;
   CLI::App* plot_trace = nullptr;
   CLI::App* plot_fft = nullptr;
@@ -165,6 +191,17 @@ void AddRegretCommand(CLI::App& app, Command* command) {
                      "studies of the same robot and space whose trials join the best-mean pool");
 }
 
+// `watch`: a study's live view.
+void AddWatchCommand(CLI::App& app, Command* command) {
+  command->watch = app.add_subcommand(
+      "watch", "a study's progress, running trials with their deadlines, last costs, best so far and (ucl) the "
+               "next proposal, redrawn until it completes");
+  command->watch->add_option("NAME", command->name, "study name")->required();
+  command->watch->add_option("--interval", command->watch_interval_s, "seconds between redraws (1)")
+      ->check(CLI::Range(0.1, 3600.0));
+  command->watch->add_flag("--once", command->watch_once, "print one view and exit");
+}
+
 // `trace` (one trial's samples) and `plot` with its kinds.
 void AddTraceAndPlotCommands(CLI::App& app, CliOptions* cli, Command* command) {
   command->trace = app.add_subcommand("trace", "one trial's stored samples (t_s, z_m, x_m, y_m), as CSV or --json");
@@ -200,11 +237,12 @@ void AddCommandLine(CLI::App& app, gaitopt::program::ProgramOptions* program, Cl
   AddHistoryCommands(app, cli, command);
   AddRegretCommand(app, command);
   AddTraceAndPlotCommands(app, cli, command);
+  AddWatchCommand(app, command);
   for (CLI::App* sub : {command->study, command->create, command->list, command->show, command->trials, command->best,
                         command->posterior, command->agents, command->events, command->regret, command->trace,
                         command->plot, command->plot_trace, command->plot_fft, command->plot_history,
                         command->validate, command->stop, command->resume, command->extend, command->clone,
-                        command->archive, command->unarchive, command->remove})
+                        command->archive, command->unarchive, command->remove, command->watch})
     sub->fallthrough();
 }
 
@@ -360,6 +398,100 @@ int ValidateStudyFile(const std::string& path, bool json_output) {
   return 0;
 }
 
+// One frame of `watch`: what the study is doing now. Fails when the study cannot be read.
+Result<std::string> WatchFrame(const gaitopt::program::ProgramOptions& program, const CliOptions& cli,
+                               const std::string& name, bool* completed) {
+  Result<json> show = Ask(program, cli, "study.show", json{{"name", name}});
+  if (!show.ok()) return show.status();
+  Result<json> trials = Ask(program, cli, "trials", json{{"name", name}});
+  if (!trials.ok()) return trials.status();
+  const json& study = show->at("study");
+  const json& progress = study.at("progress");
+  const json names = trials->value("parameters", json::array());
+  const auto gait = [&names](const json& parameters) {
+    std::string text;
+    for (const json& key : names)
+      if (key.is_string() && parameters.contains(key.get<std::string>()))
+        text += (text.empty() ? "" : " ") + key.get<std::string>() + "=" +
+                gaitopt::plot::Number(parameters.at(key.get<std::string>()).get<double>());
+    return text;
+  };
+  const std::int64_t now_ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  std::ostringstream out;
+  std::string state = study.at("state").get<std::string>();
+  if (state == "running" && study.value("stopped", false)) state = "stopped";
+  *completed = state == "completed";
+  out << "study " << name << " (" << study.at("algorithm").get<std::string>() << "): " << state << ", "
+      << progress.at("completed") << "/" << progress.at("budget") << " completed, " << progress.at("issued")
+      << " running, " << progress.at("failed") << " failed, " << progress.at("abandoned") << " abandoned\n";
+  std::vector<const json*> done;
+  bool any_running = false;
+  for (const json& trial : trials->at("trials")) {
+    if (trial.at("state") == "issued") {
+      if (!any_running) out << "running:\n";
+      any_running = true;
+      const double elapsed_s = static_cast<double>(now_ms - trial.at("issued_unix_ms").get<std::int64_t>()) / 1000.0;
+      const double left_s = static_cast<double>(trial.value("deadline_unix_ms", now_ms) - now_ms) / 1000.0;
+      out << "  trial " << trial.at("id") << " (#" << trial.at("seq") << ") on " << trial.at("agent_id").get<std::string>()
+          << ": " << gaitopt::plot::Number(elapsed_s, 3) << " s elapsed, deadline "
+          << (left_s >= 0 ? "in " + gaitopt::plot::Number(left_s, 3) + " s" : gaitopt::plot::Number(-left_s, 3) + " s ago")
+          << "; " << gait(trial.at("parameters")) << "\n";
+    } else if (trial.at("cost").is_number()) {
+      done.push_back(&trial);
+    }
+  }
+  if (!any_running) out << "running: none\n";
+  out << "last costs (lower is better):";
+  for (std::size_t i = done.size() > 8 ? done.size() - 8 : 0; i < done.size(); ++i)
+    out << "  #" << done[i]->at("seq") << " " << gaitopt::plot::Number(done[i]->at("cost").get<double>(), 4);
+  out << (done.empty() ? " none yet\n" : "\n");
+  const json& best = study.at("best");
+  if (best.is_null()) {
+    out << "best so far: none yet\n";
+  } else {
+    out << "best so far: trial " << best.at("id") << " (#" << best.at("seq") << "), cost "
+        << gaitopt::plot::Number(best.at("cost").get<double>(), 5) << "; " << gait(best.at("parameters")) << "\n";
+  }
+  if (study.at("algorithm") == "ucl" && !*completed) {
+    Result<json> posterior = Ask(program, cli, "posterior", json{{"name", name}, {"top", 1}});
+    if (posterior.ok() && !posterior->at("arms").empty()) {
+      const json& next = posterior->at("arms").at(0);
+      out << "next proposal (largest UCL index): arm " << next.at("arm") << ", " << gait(next.at("parameters"))
+          << "; mean cost " << gaitopt::plot::Number(next.at("mean_cost").get<double>(), 5) << ", UCL as cost "
+          << gaitopt::plot::Number(-next.at("ucl_reward").get<double>(), 5) << "\n";
+    }
+  }
+  return out.str();
+}
+
+// `watch`: redraws the study's view in place (on a terminal) until it completes; returns the exit status.
+int Watch(const gaitopt::program::ProgramOptions& program, const CliOptions& cli, const Command& command) {
+  const bool terminal = isatty(STDOUT_FILENO) != 0;
+  gaitopt::program::InstallStopSignals();  // Ctrl-C ends the watch between views
+  try {
+    for (;;) {
+      bool completed = false;
+      Result<std::string> frame = WatchFrame(program, cli, command.name, &completed);
+      if (!frame.ok()) {
+        std::cerr << "gaitopt: " << frame.message() << "\n";
+        return 1;
+      }
+      // On a terminal the view is redrawn in place; into a file or pipe each view follows the last.
+      if (terminal && !command.watch_once) std::cout << "\033[H\033[J";
+      std::cout << *frame << std::flush;
+      if (completed || command.watch_once || gaitopt::program::StopRequested().load()) return 0;
+      if (!terminal) std::cout << "\n";
+      const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(command.watch_interval_s);
+      while (std::chrono::steady_clock::now() < until && !gaitopt::program::StopRequested().load())
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  } catch (const std::exception& error) {
+    std::cerr << "gaitopt: " << error.what() << "\n";
+    return 1;
+  }
+}
+
 // One trial's samples as CSV, every stored digit kept (17 significant digits round-trip a double).
 std::string TraceCsv(const json& answer) {
   const json& trace = answer.at("trace");
@@ -441,5 +573,6 @@ int main(int argc, char** argv) {
   }
   if (*command.plot) return WritePlot(program, cli, command, *request);
   if (*command.validate) return ValidateStudyFile(command.study_file, cli.json_output);
+  if (*command.watch) return Watch(program, cli, command);
   return AskAndPrint(program, cli, *request);
 }

@@ -38,12 +38,19 @@ def main(cluster):
     time.sleep(3)
     assert cluster.study_progress("managed")["completed"] == 0, "a stopped study handed out trials"
     assert agent.poll() is None, "the agent gave up on a stopped study"
+    view = cluster.cli("watch", "managed", "--once").stdout
+    assert "study managed (random): stopped, 0/4 completed" in view and "running: none" in view, view
     cluster.cli("study", "resume", "managed")
     cluster.wait_for(lambda: cluster.study_progress("managed")["completed"] == 4, 60, "the resumed study to complete")
     assert agent.wait(timeout=30) == 0
 
     cluster.cli("study", "extend", "managed", "--budget", "6")
-    agent = cluster.start_sim("managed", "sim-1")
+    agent = cluster.start_sim("managed", "sim-1", pace=2.0)  # 1 s per 2 s trial: watch sees them run
+    # watch redraws until the study completes, then exits 0.
+    watched = cluster.cli("watch", "managed", "--interval", "0.2", timeout=90).stdout
+    frames = watched.split("\n\n")
+    assert "running:\n  trial " in watched and "s elapsed, deadline in " in watched, watched[-2000:]
+    assert "completed, 6/6 completed" in frames[-1] and "best so far: trial " in frames[-1], frames[-1]
     cluster.wait_for(lambda: cluster.study_progress("managed")["completed"] == 6, 60, "the extended study to complete")
     assert agent.wait(timeout=30) == 0
 
