@@ -233,4 +233,177 @@ Result<Figure> HistoryFigure(const json& answer) {
   return figure;
 }
 
+Result<Figure> RegretFigure(const json& answer) {
+  if (!answer.contains("trials") || !answer.at("trials").is_array() || !answer.contains("reference"))
+    return Status::InvalidArgument("the answer holds no regret");
+  const json& reference = answer.at("reference");
+  Line per_trial{"r_t = C(trial) - C*", {}, {}, "#d62728"};
+  Line cumulative{"cumulative regret", {}, {}, "#1f77b4"};
+  for (const json& trial : answer.at("trials")) {
+    if (!trial.value("regret", json()).is_number()) continue;
+    const double t = trial.value("t", 0.0);
+    per_trial.x.push_back(t);
+    per_trial.y.push_back(trial.at("regret").get<double>());
+    cumulative.x.push_back(t);
+    cumulative.y.push_back(trial.at("cumulative_regret").get<double>());
+  }
+  Figure figure;
+  figure.title = "Regret of study " + answer.value("study", std::string("?"));
+  figure.subtitle = "against " +
+                    std::string(reference.value("kind", std::string()) == "given" ? "the given cost C* = "
+                                                                                  : "the best mean cost known, C* = ") +
+                    (reference.value("cost", json()).is_number() ? Number(reference.at("cost").get<double>()) : "?");
+  Panel first;
+  first.x_label = "completed trial t";
+  first.y_label = "per-trial regret (cost units)";
+  first.lines = {per_trial};
+  Panel second;
+  second.x_label = "completed trial t";
+  second.y_label = "cumulative regret (cost units)";
+  second.lines = {cumulative};
+  figure.panels = {first, second};
+  return figure;
+}
+
+Result<Figure> PosteriorFigure(const json& answer, const std::string& x_name, const std::string& y_name) {
+  if (!answer.contains("arms") || !answer.at("arms").is_array() || !answer.contains("best_mean") ||
+      !answer.contains("parameters"))
+    return Status::InvalidArgument("the answer holds no posterior");
+  std::vector<std::string> names;
+  for (const json& name : answer.at("parameters")) names.push_back(name.get<std::string>());
+  if (names.empty()) return Status::InvalidArgument("the posterior has no parameters");
+  const json& best = answer.at("best_mean").at("parameters");
+  // The arms through the best-mean arm along `free` (every other parameter at the best arm's value).
+  const auto through_best = [&](const std::vector<std::string>& free) {
+    std::vector<const json*> arms;
+    for (const json& arm : answer.at("arms")) {
+      bool on = true;
+      for (const std::string& name : names)
+        if (std::find(free.begin(), free.end(), name) == free.end() &&
+            arm.at("parameters").at(name).get<double>() != best.at(name).get<double>())
+          on = false;
+      if (on) arms.push_back(&arm);
+    }
+    return arms;
+  };
+  Figure figure;
+  figure.title = "Posterior of study " + answer.value("study", std::string("?")) + " after " +
+                 answer.value("trial_count", json(0)).dump() + " observations";
+  figure.subtitle = "mean cost (lower is better) +-2 sd through the best-mean arm " +
+                    answer.at("best_mean").value("arm", json(0)).dump() + ", the other parameters held there";
+  for (const std::string& name : names) {
+    std::vector<const json*> arms = through_best({name});
+    std::sort(arms.begin(), arms.end(), [&](const json* a, const json* b) {
+      return a->at("parameters").at(name).get<double>() < b->at("parameters").at(name).get<double>();
+    });
+    Line mean{"mean cost", {}, {}, "#1f77b4"};
+    Band band{"+-2 sd", {}, {}, {}, "#1f77b4"};
+    Markers observed{"observed arms", {}, {}, {}, "#d62728"};
+    for (const json* arm : arms) {
+      const double x = arm->at("parameters").at(name).get<double>();
+      const double cost = arm->at("mean_cost").get<double>(), sd = arm->at("sd_reward").get<double>();
+      mean.x.push_back(x);
+      mean.y.push_back(cost);
+      band.x.push_back(x);
+      band.low.push_back(cost - 2 * sd);
+      band.high.push_back(cost + 2 * sd);
+      if (arm->value("observations", 0) > 0) {
+        observed.x.push_back(x);
+        observed.y.push_back(cost);
+        observed.labels.push_back(arm->at("observations").dump() + " observation(s)");
+      }
+    }
+    Panel panel;
+    panel.x_label = name;
+    panel.y_label = "posterior mean cost";
+    panel.lines = {mean};
+    panel.bands = {band};
+    if (!observed.x.empty()) panel.markers = {observed};
+    panel.vlines = {{best.at(name).get<double>(), "best mean"}};
+    figure.panels.push_back(std::move(panel));
+  }
+  if (names.size() >= 2) {
+    const std::string x = x_name.empty() ? names[0] : x_name, y = y_name.empty() ? names[1] : y_name;
+    for (const std::string& axis : {x, y})
+      if (std::find(names.begin(), names.end(), axis) == names.end())
+        return Status::InvalidArgument("the study has no parameter '" + axis + "'" + "");
+    if (x == y) return Status::InvalidArgument("the heat map needs two different parameters, not " + x + " twice");
+    const std::vector<const json*> arms = through_best({x, y});
+    std::vector<double> xs, ys;
+    for (const json* arm : arms) {
+      xs.push_back(arm->at("parameters").at(x).get<double>());
+      ys.push_back(arm->at("parameters").at(y).get<double>());
+    }
+    std::sort(xs.begin(), xs.end());
+    xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
+    std::sort(ys.begin(), ys.end());
+    ys.erase(std::unique(ys.begin(), ys.end()), ys.end());
+    const double w = xs.size() > 1 ? (xs.back() - xs.front()) / static_cast<double>(xs.size() - 1) : 1.0;
+    const double h = ys.size() > 1 ? (ys.back() - ys.front()) / static_cast<double>(ys.size() - 1) : 1.0;
+    Panel map;
+    map.x_label = x;
+    map.y_label = y;
+    map.value_label = "posterior mean cost";
+    for (const json* arm : arms)
+      map.cells.push_back({arm->at("parameters").at(x).get<double>(), arm->at("parameters").at(y).get<double>(), w, h,
+                           arm->at("mean_cost").get<double>()});
+    map.markers = {{"best mean", {best.at(x).get<double>()}, {best.at(y).get<double>()}, {"best-mean arm"}, "#d62728", true}};
+    map.note = "mean cost over " + x + " and " + y + " with the other parameters at the best-mean arm";
+    figure.panels.push_back(std::move(map));
+  }
+  return figure;
+}
+
+Result<Figure> ParallelFigure(const json& answer, const json& study) {
+  if (!answer.contains("trials") || !answer.at("trials").is_array()) return Status::InvalidArgument("the answer holds no trials");
+  const json& config = study.value("study", json::object()).value("config", json::object());
+  if (!config.contains("space") || !config.at("space").is_array()) return Status::InvalidArgument("the study holds no space");
+  std::vector<std::tuple<std::string, double, double>> axes;  // name, lower, upper
+  for (const json& range : config.at("space"))
+    axes.emplace_back(range.value("name", ""), range.value("lower", 0.0), range.value("upper", 1.0));
+  double low = std::numeric_limits<double>::infinity(), high = -low;
+  for (const json& trial : answer.at("trials"))
+    if (trial.value("cost", json()).is_number()) {
+      low = std::min(low, trial.at("cost").get<double>());
+      high = std::max(high, trial.at("cost").get<double>());
+    }
+  Panel panel;
+  panel.x_label = "parameter (each axis from its lower to its upper bound) and cost (lowest to highest)";
+  panel.y_label = "position on the axis (0 = lower bound / lowest cost)";
+  panel.y_min = -0.02;
+  panel.y_max = 1.02;
+  for (const auto& [name, lower, upper] : axes) panel.x_tick_labels.push_back(name);
+  panel.x_tick_labels.push_back("cost");
+  for (const json& trial : answer.at("trials")) {
+    if (!trial.value("cost", json()).is_number()) continue;
+    const double cost = trial.at("cost").get<double>();
+    const double rank = high > low ? (cost - low) / (high - low) : 0.5;
+    // Low cost (good) drawn dark, high cost light: the viridis colour of 1 - rank.
+    Line line{"", {}, {}, ""};
+    static constexpr const char* kShades[] = {"#fde725", "#b5de2b", "#6ece58", "#35b779", "#1f9e89",
+                                              "#26828e", "#31688e", "#3e4989", "#482878", "#440154"};
+    line.color = kShades[std::min<std::size_t>(9, static_cast<std::size_t>((1.0 - rank) * 10.0))];
+    for (std::size_t i = 0; i < axes.size(); ++i) {
+      const auto& [name, lower, upper] = axes[i];
+      const double value = trial.at("parameters").value(name, lower);
+      line.x.push_back(static_cast<double>(i));
+      line.y.push_back(upper > lower ? (value - lower) / (upper - lower) : 0.5);
+    }
+    line.x.push_back(static_cast<double>(axes.size()));
+    line.y.push_back(rank);
+    line.name = "trial " + trial.at("id").dump();
+    panel.lines.push_back(std::move(line));
+  }
+  std::string ranges;
+  for (const auto& [name, lower, upper] : axes) ranges += name + " [" + Number(lower) + ", " + Number(upper) + "]  ";
+  panel.note = ranges + "cost [" + Number(low) + ", " + Number(high) + "]; dark lines are the cheapest trials";
+  panel.legend = false;  // a line per trial: the colour says what a legend would
+  Figure figure;
+  figure.title = "Trials of study " + answer.value("study", std::string("?")) + " in parallel coordinates";
+  figure.subtitle = std::to_string(panel.lines.size()) + " completed trials, coloured by cost (dark = low = better)";
+  figure.panels.push_back(std::move(panel));
+  figure.panel_height = 380;
+  return figure;
+}
+
 }  // namespace gaitopt::plot

@@ -17,5 +17,16 @@ Result<Figure> TraceFigure(const nlohmann::json& trace);
 Result<Figure> FftFigure(const nlohmann::json& trace, const nlohmann::json* compare = nullptr);
 // Cost per trial in issue order, the best so far, and failed or abandoned trials marked; from "trials".
 Result<Figure> HistoryFigure(const nlohmann::json& trials);
+// Per-trial and cumulative regret against the answer's reference cost; from "regret".
+Result<Figure> RegretFigure(const nlohmann::json& regret);
+// A ucl study's posterior mean cost with a +-2 sd band along each parameter through the best-mean arm
+// (the others held there), and a heat map of the mean cost over parameters x_name and y_name (the first
+// two when empty) through the same arm; from "posterior" with every arm.
+Result<Figure> PosteriorFigure(const nlohmann::json& posterior, const std::string& x_name = "",
+                               const std::string& y_name = "");
+// Parallel coordinates of the completed trials: one line per trial across its parameters (each axis from
+// its lowest to its highest value in the space) and its cost, coloured by cost; from "trials" and the
+// study's "study.show" (for the space).
+Result<Figure> ParallelFigure(const nlohmann::json& trials, const nlohmann::json& study);
 
 }  // namespace gaitopt::plot

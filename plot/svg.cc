@@ -139,7 +139,7 @@ class PanelWriter {
     WriteMarkers(out);
     out << "</g>\n";
     WriteLabels(out);
-    WriteLegend(out);
+    if (panel_.legend) WriteLegend(out);
     out << "</g>\n";
   }
 

@@ -69,6 +69,7 @@ struct Panel {
   std::optional<double> x_min, x_max, y_min, y_max;  // axis limits; from the data when absent
   std::vector<std::string> x_tick_labels;  // when given, tick i is at x = i and named so (categories)
   std::string note;  // a line of text under the x label
+  bool legend = true;  // a legend of the named lines, bands and markers
 };
 
 struct Figure {

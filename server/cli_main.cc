@@ -110,6 +110,11 @@ struct Command {
   CLI::App* plot_trace = nullptr;
   CLI::App* plot_fft = nullptr;
   CLI::App* plot_history = nullptr;
+  CLI::App* plot_regret = nullptr;
+  CLI::App* plot_posterior = nullptr;
+  CLI::App* plot_parallel = nullptr;
+  CLI::Option* plot_reference_option = nullptr;
+  std::string heat_x, heat_y;
   CLI::Option* reference_option = nullptr;  // regret's --reference-cost
   std::string study_file, name, output;
   std::int64_t trial_id = 0, compare_id = 0;
@@ -207,7 +212,8 @@ void AddTraceAndPlotCommands(CLI::App& app, CliOptions* cli, Command* command) {
   command->trace = app.add_subcommand("trace", "one trial's stored samples (t_s, z_m, x_m, y_m), as CSV or --json");
   command->trace->add_option("TRIAL_ID", command->trial_id, "trial id (see `gaitopt trials`)")->required()->check(CLI::PositiveNumber);
   command->trace->add_flag("--csv", cli->csv_output, "print CSV (the default)");
-  command->plot = app.add_subcommand("plot", "write a plot as SVG: trace, fft or history")->require_subcommand(1);
+  command->plot = app.add_subcommand("plot", "write a plot as SVG: trace, fft, history, regret, posterior or parallel")
+                      ->require_subcommand(1);
   const auto output = [command](CLI::App* sub) {
     sub->add_option("-o,--output", command->output, "the SVG file to write (default: named after what it shows)");
   };
@@ -224,6 +230,22 @@ void AddTraceAndPlotCommands(CLI::App& app, CliOptions* cli, Command* command) {
       "history", "a study's cost per trial, the best so far, and failed trials");
   command->plot_history->add_option("NAME", command->name, "study name")->required();
   output(command->plot_history);
+  command->plot_regret = command->plot->add_subcommand("regret", "a study's per-trial and cumulative regret");
+  command->plot_regret->add_option("NAME", command->name, "study name")->required();
+  command->plot_reference_option = command->plot_regret->add_option(
+      "--reference-cost", command->reference_cost, "regret against this cost (default: the best mean cost known)");
+  command->plot_regret->add_option("--min-trials", command->min_trials, "trials a gait needs to set the best mean cost")
+      ->check(CLI::Range(1, 1000000));
+  output(command->plot_regret);
+  command->plot_posterior = command->plot->add_subcommand(
+      "posterior", "a ucl study's posterior: slices through the best-mean arm with +-2 sd, and a heat map");
+  command->plot_posterior->add_option("NAME", command->name, "study name")->required();
+  command->plot_posterior->add_option("--x", command->heat_x, "the heat map's x parameter (default the first)");
+  command->plot_posterior->add_option("--y", command->heat_y, "the heat map's y parameter (default the second)");
+  output(command->plot_posterior);
+  command->plot_parallel = command->plot->add_subcommand("parallel", "a study's trials in parallel coordinates");
+  command->plot_parallel->add_option("NAME", command->name, "study name")->required();
+  output(command->plot_parallel);
 }
 
 // The whole command line: the options every subcommand takes, then the subcommands, which take them too.
@@ -242,7 +264,8 @@ void AddCommandLine(CLI::App& app, gaitopt::program::ProgramOptions* program, Cl
                         command->posterior, command->agents, command->events, command->regret, command->trace,
                         command->plot, command->plot_trace, command->plot_fft, command->plot_history,
                         command->validate, command->stop, command->resume, command->extend, command->clone,
-                        command->archive, command->unarchive, command->remove, command->watch})
+                        command->archive, command->unarchive, command->remove, command->watch,
+                        command->plot_regret, command->plot_posterior, command->plot_parallel})
     sub->fallthrough();
 }
 
@@ -295,8 +318,15 @@ Result<Request> RequestOf(const CLI::App& app, const Command& command, const Cli
   } else if (*command.trace || *command.plot_trace || *command.plot_fft) {
     request.verb = "trace";
     body = {{"trial_id", command.trial_id}};
-  } else if (*command.plot_history) {
+  } else if (*command.plot_history || *command.plot_parallel) {
     request.verb = "trials";
+  } else if (*command.plot_regret) {
+    request.verb = "regret";
+    if (*command.plot_reference_option) body["reference_cost"] = command.reference_cost;
+    body["min_trials"] = command.min_trials;
+  } else if (*command.plot_posterior) {
+    request.verb = "posterior";
+    body["all"] = true;
   } else if (*command.trials) {
     request.verb = "trials";
     if (!command.trial_state.empty()) body["state"] = command.trial_state;
@@ -531,6 +561,20 @@ int WritePlot(const gaitopt::program::ProgramOptions& program, const CliOptions&
     } else if (*command.plot_fft) {
       figure = gaitopt::plot::FftFigure(*answer);
       name = "trial-" + std::to_string(command.trial_id) + "-fft.svg";
+    } else if (*command.plot_regret) {
+      figure = gaitopt::plot::RegretFigure(*answer);
+      name = command.name + "-regret.svg";
+    } else if (*command.plot_posterior) {
+      figure = gaitopt::plot::PosteriorFigure(*answer, command.heat_x, command.heat_y);
+      name = command.name + "-posterior.svg";
+    } else if (*command.plot_parallel) {
+      Result<json> study = Ask(program, cli, "study.show", json{{"name", command.name}});
+      if (!study.ok()) {
+        std::cerr << "gaitopt: " << study.message() << "\n";
+        return 1;
+      }
+      figure = gaitopt::plot::ParallelFigure(*answer, *study);
+      name = command.name + "-parallel.svg";
     } else {
       figure = gaitopt::plot::HistoryFigure(*answer);
       name = command.name + "-history.svg";

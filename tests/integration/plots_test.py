@@ -162,10 +162,58 @@ def main(cluster):
     assert cluster.cli("plot", "fft", str(first)).stdout.strip() == f"wrote trial-{first}-fft.svg"
     assert os.path.exists(os.path.join(cluster.dir, f"trial-{first}-fft.svg"))
 
+    # The regret plot draws what `regret` computes.
+    path = os.path.join(cluster.dir, "regret.svg")
+    cluster.cli("plot", "regret", "plotted", "-o", path)
+    regret = cluster.cli_json("regret", "plotted")
+    root, found = panels(path)
+    assert "Regret of study plotted" in title(root) and len(found) == 2
+    for panel, key in zip(found, ("regret", "cumulative_regret")):
+        values = [t[key] for t in regret["trials"]]
+        points = line_points(panel, next(p.get("data-name") for p in panel.iter(f"{SVG}polyline")))
+        check_close([p[1] for p in points], values, max(values) - min(values) or 1.0, f"regret plot {key}")
+    # Parallel coordinates: a line per completed trial, each parameter scaled to its bounds.
+    path = os.path.join(cluster.dir, "parallel.svg")
+    cluster.cli("plot", "parallel", "plotted", "-o", path)
+    root, [panel] = panels(path)
+    trials = {t["id"]: t for t in cluster.cli_json("trials", "plotted")["trials"]}
+    lines = list(panel.iter(f"{SVG}polyline"))
+    assert len(lines) == 4
+    for line in lines:
+        trial = trials[int(line.get("data-name").split()[1])]
+        points = [to_data(panel, *map(float, pair.split(","))) for pair in line.get("points").split()]
+        for (x, y), axis in zip(points, config["space"]):
+            want = (trial["parameters"][axis["name"]] - axis["lower"]) / (axis["upper"] - axis["lower"])
+            assert abs(y - want) < 1e-3, (trial["id"], axis["name"], y, want)
+    # A ucl study's posterior: the slice through the best-mean arm is the posterior's own numbers.
+    ucl = study_file("plotted-ucl", budget=3, duration_s=DURATION_S, algorithm="ucl")
+    cluster.create_study(ucl)
+    agent = cluster.start_sim("plotted-ucl", "sim-2")
+    cluster.wait_for(lambda: cluster.study_progress("plotted-ucl")["completed"] == 3, 60, "the ucl study")
+    assert agent.wait(timeout=30) == 0
+    path = os.path.join(cluster.dir, "posterior.svg")
+    cluster.cli("plot", "posterior", "plotted-ucl", "-o", path)
+    posterior = cluster.cli_json("posterior", "plotted-ucl", "--all")
+    best = posterior["best_mean"]["parameters"]
+    root, found = panels(path)
+    assert "Posterior of study plotted-ucl" in title(root) and len(found) == len(config["space"]) + 1
+    first = config["space"][0]["name"]
+    others = [a["name"] for a in config["space"][1:]]
+    along = sorted((a for a in posterior["arms"] if all(a["parameters"][o] == best[o] for o in others)),
+                   key=lambda a: a["parameters"][first])
+    points = line_points(found[0], "mean cost")
+    costs = [a["mean_cost"] for a in along]
+    check_close([p[1] for p in points], costs, max(costs) - min(costs) or 1.0, "posterior slice")
+    cells = [c for c in found[-1].iter(f"{SVG}rect") if c.get("class") == "cell"]
+    assert len(cells) == config["space"][0]["steps"] * config["space"][1]["steps"], len(cells)
+
     # Refusals name the problem.
     for args, expect in ((("trace", "99999"), "no trial 99999"), (("plot", "history", "nosuch"),
                                                                    "no study named 'nosuch'"),
-                         (("plot", "fft", "99999"), "no trial 99999")):
+                         (("plot", "fft", "99999"), "no trial 99999"),
+                         (("plot", "posterior", "plotted"), "only ucl studies keep a posterior"),
+                         (("plot", "posterior", "plotted-ucl", "--x", "duty", "--y", "dutty"),
+                          "the study has no parameter 'dutty'")):
         result = cluster.cli(*args, check=False)
         assert result.returncode == 1 and expect in result.stderr, (args, result.returncode, result.stderr)
     cluster.create_study(study_file("pending", budget=2, duration_s=2.0))

@@ -45,7 +45,7 @@ def main(cluster):
     cluster.kill(emulator, signal.SIGTERM)
     assert emulator.returncode == 0, "the emulator did not stop cleanly"
 
-    [agent] = cluster.cli_json("agents", env=env["operator"])["agents"]
+    [agent] = cluster.cli_json("agents", "--all", env=env["operator"])["agents"]
     assert agent["id"] == "robot-1" and agent["authenticated"], agent
     assert agent["identity"] == "CN=robot,OU=robot,O=gaitopt-lab", agent
     rows = cluster.query("SELECT COUNT(*) FROM traces tr JOIN trials t ON t.id = tr.trial_id WHERE t.state = 'completed'")

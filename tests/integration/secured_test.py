@@ -112,14 +112,14 @@ def main(cluster):
                      ["completed"] == 4, 60, "the secured study to complete")
     assert agent.wait(timeout=30) == 0, "the secured agent did not finish cleanly"
     # The agent is shown with the identity it was authenticated as, and when that identity expires.
-    [shown] = cluster.cli_json("agents", env=env["viewer"])["agents"]
+    [shown] = cluster.cli_json("agents", "--all", env=env["viewer"])["agents"]
     assert shown["authenticated"] and shown["identity"] == "CN=sim,OU=sim,O=gaitopt-lab", shown
     expires = int(subprocess.run(["date", "-u", "-d", subprocess.run(
         ["openssl", "x509", "-noout", "-enddate", "-in", os.path.join(lab, "sim", "cert.pem")], check=True,
         capture_output=True, text=True).stdout.split("=", 1)[1].strip(), "+%s"], check=True, capture_output=True,
         text=True).stdout)
     assert shown["identity_expires_unix_ms"] == expires * 1000, shown
-    assert "CN=sim,OU=sim,O=gaitopt-lab" in cluster.cli("agents", env=env["operator"]).stdout
+    assert "CN=sim,OU=sim,O=gaitopt-lab" in cluster.cli("agents", "--all", env=env["operator"]).stdout
 
     # The retired operator works until it is revoked; the server reads the CRL when it starts.
     assert cluster.cli("--timeout", "4", "study", "list", env=env["retired"]).returncode == 0
@@ -185,9 +185,9 @@ def main(cluster):
         assert succeeded, f"unsecured: '{name}' failed, so its refusal proves nothing: {said[-400:]}"
     assert cluster.query("SELECT COUNT(*) FROM calibrations") == [(3,)]
     # Unsecured, the same agent has no authenticated identity to show.
-    [shown] = [a for a in cluster.cli_json("agents")["agents"] if a["id"] == "sim-1"]
+    [shown] = [a for a in cluster.cli_json("agents", "--all")["agents"] if a["id"] == "sim-1"]
     assert not shown["authenticated"] and shown["identity"] == "", shown
-    assert "unauthenticated" in cluster.cli("agents").stdout
+    assert "unauthenticated" in cluster.cli("agents", "--all").stdout
 
 
 if __name__ == "__main__":

@@ -126,6 +126,68 @@ TEST(FftFigure, ShadesEachHarmonicWindowAndScoresIt) {
   EXPECT_NEAR(line.x[static_cast<std::size_t>(peak)], 3.0, 0.2);
 }
 
+TEST(RegretFigure, PlotsPerTrialAndCumulativeRegret) {
+  const json regret = {{"study", "s"},
+                       {"reference", {{"kind", "best-mean"}, {"cost", -10.0}}},
+                       {"trials",
+                        {{{"t", 1}, {"regret", 4.0}, {"cumulative_regret", 4.0}},
+                         {{"t", 2}, {"regret", 1.0}, {"cumulative_regret", 5.0}}}}};
+  Result<Figure> figure = RegretFigure(regret);
+  ASSERT_TRUE(figure.ok()) << figure.message();
+  ASSERT_EQ(figure->panels.size(), 2u);
+  EXPECT_EQ(figure->panels[0].lines[0].y, (std::vector<double>{4, 1}));
+  EXPECT_EQ(figure->panels[1].lines[0].y, (std::vector<double>{4, 5}));
+  EXPECT_NE(figure->subtitle.find("C* = -10"), std::string::npos);
+}
+
+// A 3 x 2 grid over a and b whose best-mean arm is (a=1, b=0).
+json Posterior() {
+  json arms = json::array();
+  int index = 0;
+  for (double a : {0.0, 1.0, 2.0})
+    for (double b : {0.0, 1.0})
+      arms.push_back({{"arm", index++}, {"parameters", {{"a", a}, {"b", b}}}, {"mean_cost", a + 10 * b},
+                      {"sd_reward", 0.5}, {"observations", a == 1.0 ? 1 : 0}});
+  return {{"study", "s"}, {"trial_count", 3}, {"parameters", {"a", "b"}}, {"arms", arms},
+          {"best_mean", {{"arm", 2}, {"parameters", {{"a", 1.0}, {"b", 0.0}}}}}};
+}
+
+TEST(PosteriorFigure, SlicesThroughTheBestArmAndMapsTwoParameters) {
+  Result<Figure> figure = PosteriorFigure(Posterior());
+  ASSERT_TRUE(figure.ok()) << figure.message();
+  ASSERT_EQ(figure->panels.size(), 3u);
+  // Along a with b held at 0: costs 0, 1, 2, band +-1.
+  EXPECT_EQ(figure->panels[0].lines[0].x, (std::vector<double>{0, 1, 2}));
+  EXPECT_EQ(figure->panels[0].lines[0].y, (std::vector<double>{0, 1, 2}));
+  EXPECT_EQ(figure->panels[0].bands[0].high, (std::vector<double>{1, 2, 3}));
+  // Along b with a held at 1: costs 1, 11.
+  EXPECT_EQ(figure->panels[1].lines[0].y, (std::vector<double>{1, 11}));
+  EXPECT_EQ(figure->panels[2].cells.size(), 6u);
+  EXPECT_EQ(PosteriorFigure(Posterior(), "a", "c").message(), "the study has no parameter 'c'");
+  EXPECT_EQ(PosteriorFigure(Posterior(), "a", "a").message(), "the heat map needs two different parameters, not a twice");
+  const std::string svg = RenderSvg(*figure);
+  EXPECT_NE(svg.find("class=\"cell\""), std::string::npos);
+  EXPECT_NE(svg.find("class=\"band\""), std::string::npos);
+}
+
+TEST(ParallelFigure, PutsEachTrialOnItsAxesScaledToTheSpace) {
+  const json study = {{"study", {{"config", {{"space", {{{"name", "a"}, {"lower", 0.0}, {"upper", 2.0}},
+                                                         {{"name", "b"}, {"lower", -1.0}, {"upper", 1.0}}}}}}}}};
+  const json trials = {{"study", "s"},
+                       {"trials",
+                        {{{"id", 1}, {"cost", -5.0}, {"parameters", {{"a", 1.0}, {"b", 1.0}}}},
+                         {{"id", 2}, {"cost", -1.0}, {"parameters", {{"a", 2.0}, {"b", -1.0}}}},
+                         {{"id", 3}, {"cost", nullptr}, {"parameters", {{"a", 0.0}, {"b", 0.0}}}}}}};
+  Result<Figure> figure = ParallelFigure(trials, study);
+  ASSERT_TRUE(figure.ok()) << figure.message();
+  const Panel& panel = figure->panels.at(0);
+  ASSERT_EQ(panel.lines.size(), 2u);  // the trial without a cost is left out
+  EXPECT_EQ(panel.lines[0].y, (std::vector<double>{0.5, 1.0, 0.0}));  // cost -5 is the lowest
+  EXPECT_EQ(panel.lines[1].y, (std::vector<double>{1.0, 0.0, 1.0}));
+  EXPECT_EQ(panel.x_tick_labels, (std::vector<std::string>{"a", "b", "cost"}));
+  EXPECT_EQ(ParallelFigure(trials, json::object()).message(), "the study holds no space");
+}
+
 TEST(Figures, NameWhatAnAnswerLacks) {
   EXPECT_EQ(TraceFigure(json{{"study", "s"}}).message(), "the answer holds no trace");
   EXPECT_NE(FftFigure(TraceAnswer(3.0, 1.1)).message().find("trial 7 (#1) of study s: trace too short"),
