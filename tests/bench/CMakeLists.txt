@@ -36,8 +36,8 @@ add_executable(compare
   reference.cc
   regret_svg.cc
 )
-target_link_libraries(compare PRIVATE gaitopt_server_core gaitopt_sim_model gaitopt_paired_stats gaitopt_json CLI11::CLI11
-                      nlohmann_json::nlohmann_json)
+target_link_libraries(compare PRIVATE gaitopt_server_core gaitopt_sim_model gaitopt_paired_stats gaitopt_json gaitopt_plot
+                      CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # The bo_suite benchmark (tests/bench/bo_suite.py): an agent answering trials from a known noisy test
 # function, so ucl runs through the real server over DDS. Its --quick run is a smoke test of the path.

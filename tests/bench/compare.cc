@@ -43,6 +43,7 @@
 #include <CLI/CLI.hpp>
 
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -390,8 +391,13 @@ Status Report(int argc, char** argv, const Settings& settings, const Inputs& inp
               gaitopt::bench::PointJson(inputs.grid_config, outcome.start_gait).dump().c_str(), outcome.arms.size(),
               outcome.arms.size() - outcome.prior.size(), seconds);
   std::ofstream svg(settings.svg_path);
-  svg << gaitopt::bench::RegretSvg(curves, settings.trials,
-                                   "Cumulative regret, " + std::to_string(settings.epochs) + " epochs per method (simulated QRHex)");
+  // The title names the robot and the seed: each run's figure says which it is.
+  const std::string robot = settings.physical_model_file.empty()
+                                ? std::string("the default robot")
+                                : std::filesystem::path(settings.physical_model_file).stem().string();
+  svg << gaitopt::bench::RegretSvg(
+      curves, settings.trials, "Cumulative regret on " + robot + ", seed " + std::to_string(settings.seed),
+      "mean of " + std::to_string(settings.epochs) + " paired epochs per method, +-1 sd band (lower is better)");
   if (!svg) return Status::InvalidArgument("cannot write " + settings.svg_path);
   if (settings.json_path.empty()) return Status::Ok();
   std::ofstream json(settings.json_path);
