@@ -1,6 +1,7 @@
 #include "query/queries.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <map>
 #include <numeric>
@@ -46,11 +47,14 @@ json TrialJson(const TrialRow& trial, const std::vector<std::string>& names) {
   const storage::TrialMetrics none;
   const bool has = trial.metrics.has_value();
   const storage::TrialMetrics& m = has ? *trial.metrics : none;
-  row["cost"] = has ? json(m.cost) : json(nullptr);
-  row["speed_mps"] = has ? json(m.speed_mps) : json(nullptr);
-  row["harmonic_score"] = has ? json(m.harmonic_score) : json(nullptr);
-  row["reward"] = has ? json(m.reward) : json(nullptr);
-  row["distance_m"] = has ? json(m.distance_m) : json(nullptr);
+  // A metric not measured (a result entered by hand has no harmonic score or distance) is NaN: null.
+  const auto measured = [has](double value) { return has && std::isfinite(value) ? json(value) : json(nullptr); };
+  row["cost"] = measured(m.cost);
+  row["speed_mps"] = measured(m.speed_mps);
+  row["harmonic_score"] = measured(m.harmonic_score);
+  row["reward"] = measured(m.reward);
+  row["distance_m"] = measured(m.distance_m);
+  row["source"] = storage::TrialSourceName(trial.source);
   row["energy_j"] = Optional(m.energy_j);
   row["specific_resistance"] = Optional(m.specific_resistance);
   row["timing_jitter_s"] = has ? json(m.timing_jitter_s) : json(nullptr);
@@ -233,6 +237,17 @@ Result<json> StudyShowJson(storage::ServerStore* store, const std::string& name)
                {"best", progress.best ? TrialJson(*progress.best, names) : json(nullptr)},
                {"config", json::parse(study->config_json, nullptr, false)},
                {"calibration", nullptr}};
+  Result<std::vector<storage::QueuedGait>> queued = store->QueuedGaits(study->id);
+  if (!queued.ok()) return queued.status();
+  show["queued"] = json::array();
+  for (const storage::QueuedGait& gait : *queued) {
+    json parameters = json::object();
+    for (std::size_t i = 0; i < gait.parameters.size() && i < names.size(); ++i) parameters[names[i]] = gait.parameters[i];
+    show["queued"].push_back({{"id", gait.id},
+                              {"parameters", parameters},
+                              {"enqueued_unix_ms", gait.enqueued_unix_ms},
+                              {"requested_by", gait.requested_by}});
+  }
   Result<std::optional<storage::CalibrationRow>> calibration = store->LatestCalibration(study->id);
   if (!calibration.ok()) return calibration.status();
   if (calibration->has_value()) {
@@ -344,6 +359,9 @@ Result<json> TraceJson(storage::ServerStore* store, std::int64_t trial_id) {
   if (!study->has_value()) return Status::Corruption("trial " + std::to_string(trial_id) + " belongs to no study");
   Result<std::optional<Trace>> trace = store->LoadTrace(trial_id);
   if (!trace.ok()) return trace.status();
+  if (!trace->has_value() && (*trial)->source == storage::TrialSource::kManual)
+    return Status::NotFound("trial " + std::to_string(trial_id) +
+                            " has no trace: it is a result measured by hand (study tell)");
   if (!trace->has_value())
     return Status::NotFound("trial " + std::to_string(trial_id) + " has no stored trace (it is " +
                             storage::TrialStateName((*trial)->state) + ")");

@@ -76,11 +76,27 @@ void AnnealingOptimizer::Tell(const Point& point, double cost) {
 
 void AnnealingOptimizer::TellFailed(const Point& point) { Judge(point, std::nullopt); }
 
+void AnnealingOptimizer::Observe(const Point& point, double cost) {
+  if (!std::isfinite(cost) || point.size() != lower_.size()) return;
+  observed_.emplace_back(point, cost);
+  if (phase_ == Phase::kInitialNotAsked || phase_ == Phase::kReady) TakeObserved();
+}
+
+void AnnealingOptimizer::TakeObserved() {
+  for (const auto& [point, cost] : observed_) {
+    if (current_cost_ && !(cost < *current_cost_)) continue;
+    current_ = point;
+    current_cost_ = cost;
+    phase_ = Phase::kReady;  // a measured gait stands in for the initial one
+  }
+  observed_.clear();
+}
+
 void AnnealingOptimizer::Judge(const Point& point, std::optional<double> cost) {
   if (phase_ == Phase::kAwaitingInitial && point == current_) {
     current_cost_ = cost;  // line 5
     phase_ = Phase::kReady;
-    return;
+    return TakeObserved();
   }
   if (phase_ != Phase::kAwaitingProposal || point != proposal_) return;
   // Lines 12-16 with the inequality the right way round: accept when u < exp((cost_old - cost_new) / T).
@@ -92,6 +108,7 @@ void AnnealingOptimizer::Judge(const Point& point, std::optional<double> cost) {
   }
   temperature_ *= cooling_;  // line 17
   phase_ = Phase::kReady;
+  TakeObserved();
 }
 
 Result<std::unique_ptr<Optimizer>> MakeAnnealing(const StudyConfig& config, const PriorData& prior) {

@@ -55,6 +55,10 @@ class AnnealingOptimizer : public Optimizer {
   std::optional<Point> Ask() override;
   void Tell(const Point& point, double cost) override;
   void TellFailed(const Point& point) override;
+  // A gait a person queued or measured: it becomes the current point when it costs less than the
+  // current one (or the current one has no cost yet; before the initial gait is asked, it replaces it).
+  // While a point is out it waits until that point is judged. The temperature does not change.
+  void Observe(const Point& point, double cost) override;
   std::optional<Point> Recommendation() const override { return Current(); }
   std::optional<ModelSnapshot> Snapshot() const override { return std::nullopt; }
 
@@ -70,6 +74,7 @@ class AnnealingOptimizer : public Optimizer {
   enum class Phase { kInitialNotAsked, kAwaitingInitial, kReady, kAwaitingProposal };
 
   void Judge(const Point& point, std::optional<double> cost);
+  void TakeObserved();
 
   std::vector<double> lower_;
   std::vector<double> upper_;
@@ -82,6 +87,7 @@ class AnnealingOptimizer : public Optimizer {
   Phase phase_ = Phase::kInitialNotAsked;
   Point proposal_;
   double acceptance_draw_ = 0.0;  // u of the proposal that is out
+  std::vector<std::pair<Point, double>> observed_;  // Observe'd while a point was out
 };
 
 // An annealing study's optimiser: the initial gait is the best of RankPriorGaits (server/nelder_mead.h)

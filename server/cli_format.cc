@@ -195,6 +195,12 @@ std::string StudyShow(const json& answer) {
       << " abandoned\n";
   out << "created: " << Time(study.at("created_unix_ms")) << "\n";
   out << "best so far: " << BestLine(study.at("best"), SpaceNames(study));
+  if (study.contains("queued") && !study.at("queued").empty()) {
+    out << "queued gaits (run next, oldest first):\n";
+    for (const json& gait : study.at("queued"))
+      out << "  " << gait.at("id") << ": " << Parameters(gait.at("parameters"), SpaceNames(study)) << " (by "
+          << Text(gait.at("requested_by")) << ", " << Time(gait.at("enqueued_unix_ms")) << ")\n";
+  }
   if (study.contains("calibration") && !study.at("calibration").is_null()) {
     const json& calibration = study.at("calibration");
     out << "simulator calibration (eq. 1, from " << calibration.at("samples") << " trials, rms "
@@ -213,7 +219,7 @@ std::string Trials(const json& answer, bool csv) {
       csv ? std::vector<const char*>{"cost", "speed_mps", "harmonic_score", "reward", "specific_resistance",
                                      "energy_j", "distance_m"}
           : std::vector<const char*>{"cost", "speed_mps", "harmonic_score", "specific_resistance"};
-  std::vector<std::string> header = {"seq", "id", "state", "agent_id"};
+  std::vector<std::string> header = {"seq", "id", "state", "agent_id", "source"};
   for (const json& name : names) header.push_back(name.get<std::string>());
   header.insert(header.end(), metrics.begin(), metrics.end());
   if (csv) {
@@ -225,7 +231,8 @@ std::string Trials(const json& answer, bool csv) {
   const char* format = csv ? "%.17g" : "%.4g";
   for (const json& trial : answer.at("trials")) {
     std::vector<std::string> row = {std::to_string(trial.at("seq").get<int>()), trial.at("id").dump(),
-                                    Text(trial.at("state")), Text(trial.at("agent_id"))};
+                                    Text(trial.at("state")), Text(trial.at("agent_id")),
+                                    Text(trial.value("source", json("optimizer")))};
     for (const json& name : names) row.push_back(Number(trial.at("parameters").at(name.get<std::string>()), format));
     for (const char* column : metrics) row.push_back(Number(trial.at(column), format));
     if (csv) {
@@ -272,6 +279,12 @@ std::string Events(const json& answer) {
 std::string FormatAnswer(const std::string& verb, const json& answer, bool csv) {
   if (verb == "study.list") return StudyList(answer);
   if (verb == "study.delete") return "study '" + Text(answer.at("deleted")) + "' deleted\n";
+  if (verb == "study.enqueue" && answer.contains("queued_id"))
+    return "queued gait " + answer.at("queued_id").dump() + "; the study's next trials run the queue first\n" +
+           StudyShow(answer);
+  if (verb == "study.tell" && answer.contains("trial_id"))
+    return "recorded trial " + answer.at("trial_id").dump() + " (measured by hand) and told the optimiser\n" +
+           StudyShow(answer);
   if (verb.rfind("study.", 0) == 0 && answer.contains("study")) return StudyShow(answer);
   if (verb == "trials") return Trials(answer, csv);
   if (verb == "best") return Best(answer);

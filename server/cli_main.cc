@@ -1,6 +1,8 @@
 // gaitopt: the command line. Creates studies and reads their history, over DDS from a running
 // gaitopt-server, or straight from the database file with --db when no server runs (read-only).
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <ctime>
 #include <fstream>
@@ -88,6 +90,11 @@ struct Command {
   CLI::App* archive = nullptr;
   CLI::App* unarchive = nullptr;
   CLI::App* remove = nullptr;
+  CLI::App* enqueue = nullptr;
+  CLI::App* tell = nullptr;
+  std::string gait;
+  double tell_cost = 0.0, tell_speed = 0.0;
+  CLI::Option* tell_speed_option = nullptr;
   bool all = false, yes = false, agents_all = false;
   std::string trial_state, trial_agent, trial_since, trial_sort = "seq";
   int trial_limit = 0;
@@ -151,6 +158,35 @@ void AddStudyCommands(CLI::App& app, Command* command) {
   command->unarchive = named("unarchive", "show in `study list` again");
   command->remove = named("delete", "remove a study and all its data (not one that is another study's prior)");
   command->remove->add_flag("--yes", command->yes, "confirm: the study's trials and traces are deleted");
+  const char* gait_help = "NAME=VALUE,...: every searched parameter, e.g. duty=0.5,sweep_rad=1.2";
+  command->enqueue = named("enqueue", "queue a gait (e.g. a hand-tuned baseline): the next trial runs it");
+  command->enqueue->add_option("--gait", command->gait, gait_help)->required();
+  command->tell = named("tell", "enter a result measured by hand; marked manual and used by the optimiser");
+  command->tell->add_option("--gait", command->gait, gait_help)->required();
+  command->tell->add_option("--cost", command->tell_cost, "the measured cost (lower is better)")->required();
+  command->tell_speed_option = command->tell->add_option("--speed", command->tell_speed, "the measured speed, m/s");
+}
+
+// "duty=0.5,sweep_rad=1.2" as {"duty": 0.5, "sweep_rad": 1.2}; the server checks names and ranges.
+Result<json> ParseGait(const std::string& text) {
+  json gait = json::object();
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', start), text.size());
+    const std::string part = text.substr(start, comma - start);
+    const std::size_t equals = part.find('=');
+    if (equals == std::string::npos || equals == 0 || equals + 1 == part.size())
+      return Status::InvalidArgument("--gait " + text + ": '" + part + "' is not NAME=VALUE (e.g. duty=0.5,sweep_rad=1.2)");
+    const std::string name = part.substr(0, equals), value = part.substr(equals + 1);
+    char* end = nullptr;
+    const double number = std::strtod(value.c_str(), &end);
+    if (end != value.c_str() + value.size() || !std::isfinite(number))
+      return Status::InvalidArgument("--gait: " + name + " = '" + value + "' is not a finite number");
+    if (gait.contains(name)) return Status::InvalidArgument("--gait: " + name + " is given twice");
+    gait[name] = number;
+    start = comma + 1;
+  }
+  return gait;
 }
 
 // The subcommands that read one study's history, or the server's: trials, best, posterior, agents, events.
@@ -264,7 +300,8 @@ void AddCommandLine(CLI::App& app, gaitopt::program::ProgramOptions* program, Cl
                         command->posterior, command->agents, command->events, command->regret, command->trace,
                         command->plot, command->plot_trace, command->plot_fft, command->plot_history,
                         command->validate, command->stop, command->resume, command->extend, command->clone,
-                        command->archive, command->unarchive, command->remove, command->watch,
+                        command->archive, command->unarchive, command->remove, command->enqueue, command->tell,
+                        command->watch,
                         command->plot_regret, command->plot_posterior, command->plot_parallel})
     sub->fallthrough();
 }
@@ -355,6 +392,15 @@ Result<Request> RequestOf(const CLI::App& app, const Command& command, const Cli
                                      "' with all its trials and traces; add --yes to confirm");
     request.verb = "study.delete";
     body["yes"] = true;
+  } else if (*command.enqueue || *command.tell) {
+    Result<json> gait = ParseGait(command.gait);
+    if (!gait.ok()) return gait.status();
+    body["gait"] = *gait;
+    request.verb = *command.enqueue ? "study.enqueue" : "study.tell";
+    if (*command.tell) {
+      body["cost"] = command.tell_cost;
+      if (*command.tell_speed_option) body["speed_mps"] = command.tell_speed;
+    }
   } else if (*command.clone) {
     request.verb = "study.clone";
     body["new_name"] = command.new_name;

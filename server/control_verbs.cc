@@ -10,9 +10,9 @@ namespace {
 
 using nlohmann::json;
 
-// The management verbs (study.stop, .resume, .archive, .unarchive, .extend, .delete, .clone): their body
-// is an object naming the study; the answer is the study as study.show gives it ({"deleted": name} for
-// a deletion).
+// The management verbs (study.stop, .resume, .archive, .unarchive, .extend, .delete, .clone, .enqueue,
+// .tell): their body is an object naming the study; the answer is the study as study.show gives it
+// ({"deleted": name} for a deletion; with "queued_id" for enqueue and "trial_id" for tell).
 Result<json> Manage(Scheduler* scheduler, storage::ServerStore* store, const std::string& verb, const json& body,
                     const std::string& who, std::int64_t now_unix_ms) {
   if (!body.is_object() || !body.contains("name") || !body.at("name").is_string() ||
@@ -34,6 +34,26 @@ Result<json> Manage(Scheduler* scheduler, storage::ServerStore* store, const std
       return Status::InvalidArgument("study.delete: removes the study and all its data; confirm with \"yes\": true");
     if (Status deleted = scheduler->DeleteStudy(name, who, now_unix_ms); !deleted.ok()) return deleted;
     return json{{"deleted", name}};
+  } else if (verb == "study.enqueue") {
+    Result<storage::QueuedGait> queued = scheduler->EnqueueGait(name, body.value("gait", json()), who, now_unix_ms);
+    if (!queued.ok()) return queued.status();
+    Result<json> show = query::AnswerQuery(store, "study.show", json{{"name", name}}.dump());
+    if (show.ok()) (*show)["queued_id"] = queued->id;
+    return show;
+  } else if (verb == "study.tell") {
+    if (!body.contains("cost") || !body.at("cost").is_number())
+      return Status::InvalidArgument("study.tell: needs cost, the measured cost (a number; lower is better)");
+    std::optional<double> speed;
+    if (body.contains("speed_mps") && !body.at("speed_mps").is_null()) {
+      if (!body.at("speed_mps").is_number()) return Status::InvalidArgument("study.tell: speed_mps must be a number");
+      speed = body.at("speed_mps").get<double>();
+    }
+    Result<storage::TrialRow> told = scheduler->TellResult(name, body.value("gait", json()),
+                                                           body.at("cost").get<double>(), speed, who, now_unix_ms);
+    if (!told.ok()) return told.status();
+    Result<json> show = query::AnswerQuery(store, "study.show", json{{"name", name}}.dump());
+    if (show.ok()) (*show)["trial_id"] = told->id;
+    return show;
   } else {
     if (!body.contains("new_name") || !body.at("new_name").is_string())
       return Status::InvalidArgument("study.clone: needs new_name, the clone's name");
@@ -49,7 +69,7 @@ Result<json> Manage(Scheduler* scheduler, storage::ServerStore* store, const std
 
 bool IsManagementVerb(const std::string& verb) {
   for (const char* managed : {"study.stop", "study.resume", "study.archive", "study.unarchive", "study.extend",
-                              "study.delete", "study.clone"})
+                              "study.delete", "study.clone", "study.enqueue", "study.tell"})
     if (verb == managed) return true;
   return false;
 }

@@ -96,6 +96,30 @@ void NelderMeadOptimizer::Tell(const Point& point, double cost) {
 
 void NelderMeadOptimizer::TellFailed(const Point& point) { Record(point, kFailedTrialCost); }
 
+void NelderMeadOptimizer::Observe(const Point& point, double cost) {
+  if (step_ == Step::kConverged || !std::isfinite(cost) || point.size() != options_.lower.size()) return;
+  observed_.push_back({Clip(point), cost});
+}
+
+// Each observed gait, in the order observed, replaces the worst vertex when it is better and keeps the
+// simplex non-degenerate. Called with the simplex sorted; leaves it sorted.
+void NelderMeadOptimizer::TakeObserved() {
+  for (const Vertex& observed : observed_) {
+    if (!(observed.cost < simplex_.back().cost)) continue;
+    const Vertex worst = simplex_.back();
+    simplex_.back() = observed;
+    std::vector<Point> vertices;
+    for (const Vertex& vertex : simplex_) vertices.push_back(vertex.point);
+    if (FirstAffinelyDependentVertex(vertices, options_.lower, options_.upper)) {
+      simplex_.back() = worst;
+      continue;
+    }
+    std::stable_sort(simplex_.begin(), simplex_.end(),
+                     [](const Vertex& a, const Vertex& b) { return a.cost < b.cost; });
+  }
+  observed_.clear();
+}
+
 void NelderMeadOptimizer::Record(const Point& point, double cost) {
   auto waiting = std::find_if(batch_.begin(), batch_.end(), [&](const Evaluation& evaluation) {
     return evaluation.asked && !evaluation.told && evaluation.point == point;
@@ -181,6 +205,7 @@ void NelderMeadOptimizer::EndIteration() {
   // ties between different points, so they do not depend on this.)
   std::stable_sort(simplex_.begin(), simplex_.end(),
                    [](const Vertex& a, const Vertex& b) { return a.cost < b.cost; });
+  TakeObserved();
   if (ToleranceReached()) {
     step_ = Step::kConverged;
     batch_.clear();

@@ -18,8 +18,12 @@
 // measured gait, so the simplex moves away from it; the value is finite so the stopping test stays
 // well defined even when several vertices failed.
 //
-// A Tell for a point the optimiser is not waiting for is ignored. The state is a pure function of the
-// options and the Ask/Tell sequence, which is what the scheduler's replay after a restart needs.
+// A Tell for a point the optimiser is not waiting for is ignored. An Observe (a gait a person queued or
+// measured) waits for the end of the current iteration; there, after the re-sort, it replaces the worst
+// vertex when it costs less and leaves the simplex non-degenerate, and the simplex is sorted again, so
+// the next iteration reflects away from the new worst. After convergence it changes nothing. The state
+// is a pure function of the options and the Ask/Tell/Observe sequence, which is what the scheduler's
+// replay after a restart needs.
 #pragma once
 
 #include <cstddef>
@@ -56,6 +60,7 @@ class NelderMeadOptimizer : public Optimizer {
   std::optional<Point> Ask() override;
   void Tell(const Point& point, double cost) override;
   void TellFailed(const Point& point) override;
+  void Observe(const Point& point, double cost) override;
   std::optional<Point> Recommendation() const override {
     return simplex_.empty() ? std::nullopt : std::optional<Point>(BestVertex());
   }
@@ -87,6 +92,7 @@ class NelderMeadOptimizer : public Optimizer {
   void ReplaceWorst(const Evaluation& evaluation);
   void BeginShrink();
   void EndIteration();
+  void TakeObserved();
   bool ToleranceReached() const;
   // centroid_weight * centroid + worst_weight * worst, clipped into the box: scipy's xr, xe, xc and xcc.
   Point Combine(double centroid_weight, double worst_weight) const;
@@ -99,6 +105,7 @@ class NelderMeadOptimizer : public Optimizer {
   std::vector<Evaluation> batch_;   // the points the current step evaluates
   Point centroid_;                  // of all vertices but the worst, this iteration
   Evaluation reflected_;            // this iteration's reflected point and its cost
+  std::vector<Vertex> observed_;    // Observe'd gaits waiting for the end of the iteration
 };
 
 // The distinct gaits of a prior study that lie inside the study's box, each with the mean cost of its

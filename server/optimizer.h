@@ -32,6 +32,10 @@ class Optimizer {
   virtual void Tell(const Point& point, double cost) = 0;
   // A proposed point whose trial failed (no cost).
   virtual void TellFailed(const Point& point) = 0;
+  // The measured cost of a point it did not propose: a gait a person queued (`study enqueue`) or a result
+  // measured by hand (`study tell`). Each optimiser uses it as its method allows (see its header); none
+  // counts it as the answer to a point it has out. The point is inside the study's space.
+  virtual void Observe(const Point& point, double cost) = 0;
   // The gait the optimiser would hand over now as its best: ucl's largest posterior mean, nelder-mead's best
   // vertex, annealing's current point, random's and grid's best measured gait (MeasuredBest). nullopt
   // before it has anything to recommend.

@@ -41,7 +41,8 @@ std::optional<Point> MeasuredBest::Best() const {
 
 namespace {
 
-// Uniform random points in the continuous box, from the study's seed.
+// Uniform random points in the continuous box, from the study's seed. An observed gait counts towards
+// the recommendation only.
 class RandomOptimizer : public Optimizer {
  public:
   explicit RandomOptimizer(const StudyConfig& config) : space_(config.space), rng_(config.seed) {}
@@ -52,6 +53,7 @@ class RandomOptimizer : public Optimizer {
   }
   void Tell(const Point& point, double cost) override { measured_.Add(point, cost); }
   void TellFailed(const Point&) override {}
+  void Observe(const Point& point, double cost) override { measured_.Add(point, cost); }
   std::optional<Point> Recommendation() const override { return measured_.Best(); }
   std::optional<ModelSnapshot> Snapshot() const override { return std::nullopt; }
 
@@ -62,7 +64,7 @@ class RandomOptimizer : public Optimizer {
 };
 
 // Every arm of the grid, `repeats` times, first parameter varying slowest; then nothing. This is how a
-// simulation prior is filled.
+// simulation prior is filled. An observed gait counts towards the recommendation only.
 class GridOptimizer : public Optimizer {
  public:
   explicit GridOptimizer(const StudyConfig& config)
@@ -79,6 +81,7 @@ class GridOptimizer : public Optimizer {
   }
   void Tell(const Point& point, double cost) override { measured_.Add(point, cost); }
   void TellFailed(const Point&) override {}
+  void Observe(const Point& point, double cost) override { measured_.Add(point, cost); }
   std::optional<Point> Recommendation() const override { return measured_.Best(); }
   std::optional<ModelSnapshot> Snapshot() const override { return std::nullopt; }
 

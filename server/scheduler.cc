@@ -5,9 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 
 #include "gait/cost.h"
+#include "gait/did_you_mean.h"
 
 namespace gaitopt::server {
 namespace {
@@ -89,6 +91,7 @@ Status Scheduler::Load(std::int64_t now_unix_ms) {
     Result<std::vector<TrialRow>> trials = store_->TrialsOfStudy(row.id);
     if (!trials.ok()) return trials.status();
     if (Status replayed = Replay(runtime.get(), *trials); !replayed.ok()) return replayed;
+    if (Status queued = LoadQueue(runtime.get()); !queued.ok()) return queued;
     const auto grace_ms = static_cast<std::int64_t>(config->trial.lease_grace_s * 1000.0);
     const auto lease_ms =
         static_cast<std::int64_t>((config->trial.duration_s + config->trial.lease_grace_s) * 1000.0);
@@ -119,6 +122,8 @@ Status Scheduler::Replay(StudyRuntime* runtime, const std::vector<TrialRow>& tri
   std::sort(steps.begin(), steps.end(), [](const Step& a, const Step& b) { return a.at < b.at; });
   for (const Step& step : steps) {
     const TrialRow& trial = *step.trial;
+    const bool proposed = trial.source == storage::TrialSource::kOptimizer;
+    if (step.is_ask && !proposed) continue;  // a queued or hand-entered gait was never asked
     if (step.is_ask) {
       std::optional<Point> point = runtime->optimizer->Ask();
       if (!point || *point != trial.parameters) {
@@ -127,9 +132,10 @@ Status Scheduler::Replay(StudyRuntime* runtime, const std::vector<TrialRow>& tri
         (void)store_->RecordEvent(event);
       }
     } else if (trial.state == TrialState::kCompleted) {
-      runtime->optimizer->Tell(trial.parameters, trial.metrics->cost);
+      if (proposed) runtime->optimizer->Tell(trial.parameters, trial.metrics->cost);
+      else runtime->optimizer->Observe(trial.parameters, trial.metrics->cost);
     } else if (trial.state == TrialState::kFailed) {
-      runtime->optimizer->TellFailed(trial.parameters);
+      if (proposed) runtime->optimizer->TellFailed(trial.parameters);
     } else if (trial.state == TrialState::kAbandoned &&
                std::find(retried.begin(), retried.end(), trial.id) == retried.end()) {
       runtime->retry_queue.push_back(trial);
@@ -140,7 +146,7 @@ Status Scheduler::Replay(StudyRuntime* runtime, const std::vector<TrialRow>& tri
 
 std::unique_ptr<Scheduler::StudyRuntime> Scheduler::NewRuntime(const storage::StudyRow& row, const StudyConfig& config,
                                                                std::unique_ptr<Optimizer> optimizer) {
-  auto runtime = std::make_unique<StudyRuntime>(StudyRuntime{row, config, std::move(optimizer), {}});
+  auto runtime = std::make_unique<StudyRuntime>(StudyRuntime{row, config, std::move(optimizer), {}, {}});
   return runtime;
 }
 
@@ -153,6 +159,13 @@ Status Scheduler::Rebuild(StudyRuntime* runtime) {
   if (Status replayed = Replay(fresh.get(), *trials); !replayed.ok()) return replayed;
   runtime->optimizer = std::move(fresh->optimizer);
   runtime->retry_queue = std::move(fresh->retry_queue);
+  return LoadQueue(runtime);
+}
+
+Status Scheduler::LoadQueue(StudyRuntime* runtime) {
+  Result<std::vector<storage::QueuedGait>> queued = store_->QueuedGaits(runtime->row.id);
+  if (!queued.ok()) return queued.status();
+  runtime->queued.assign(queued->begin(), queued->end());
   return Status::Ok();
 }
 
@@ -310,10 +323,16 @@ WorkDecision Scheduler::Issue(StudyRuntime* runtime, const std::string& agent_id
     return decision;
   }
   std::optional<Point> point;
-  std::optional<std::int64_t> retry_of;
+  std::optional<std::int64_t> retry_of, queued_id;
+  storage::TrialSource source = storage::TrialSource::kOptimizer;
   if (!runtime->retry_queue.empty()) {
     point = runtime->retry_queue.front().parameters;
     retry_of = runtime->retry_queue.front().id;
+    source = runtime->retry_queue.front().source;
+  } else if (!runtime->queued.empty()) {
+    point = runtime->queued.front().parameters;
+    queued_id = runtime->queued.front().id;
+    source = storage::TrialSource::kEnqueued;
   } else {
     point = runtime->optimizer->Ask();
   }
@@ -332,7 +351,7 @@ WorkDecision Scheduler::Issue(StudyRuntime* runtime, const std::string& agent_id
   const auto lease_ms =
       static_cast<std::int64_t>((runtime->config.trial.duration_s + runtime->config.trial.lease_grace_s) * 1000.0);
   storage::NewTrial trial{runtime->row.id, *point,   agent_id, request_seq, NewLeaseToken(), now_unix_ms + lease_ms,
-                          now_unix_ms,     retry_of, runtime->config.ParameterNames()};
+                          now_unix_ms,     retry_of, runtime->config.ParameterNames(), source, queued_id};
   Result<TrialRow> issued = store_->InsertIssuedTrial(trial);
   if (!issued.ok()) {
     // Nothing was recorded: the optimiser has asked for a point the database does not know, so it is
@@ -341,10 +360,11 @@ WorkDecision Scheduler::Issue(StudyRuntime* runtime, const std::string& agent_id
     decision.reason = "could not record the trial: " + issued.message();
     // A passing storage failure (a full disk): the agent waits and asks again rather than giving up.
     if (IsPassing(issued.code())) decision.status = WorkStatus::kWait;
-    if (!retry_of) (void)Rebuild(runtime);
+    if (!retry_of) (void)Rebuild(runtime);  // also re-reads the queue
     return decision;
   }
   if (retry_of) runtime->retry_queue.pop_front();
+  if (queued_id) runtime->queued.pop_front();
   decision.status = WorkStatus::kRun;
   decision.trial = *issued;
   decision.config = &runtime->config;
@@ -479,7 +499,7 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
       return IsPassing(ended.code()) ? Defer(result, trial.study_id, "could not store the failure yet: " + ended.message(), now_unix_ms)
                                      : Reject(result, trial.study_id, "could not store the failure: " + ended.message(), now_unix_ms);
     results_waiting_.erase(trial.id);
-    runtime->optimizer->TellFailed(trial.parameters);
+    if (trial.source == storage::TrialSource::kOptimizer) runtime->optimizer->TellFailed(trial.parameters);
     SnapshotPosterior(*runtime, now_unix_ms);
     return ResultDecision{true, false, "failure recorded", false, false, std::nullopt};
   }
@@ -503,7 +523,8 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
                ? Defer(result, trial.study_id, "could not store the result yet: " + completed.message(), now_unix_ms)
                : Reject(result, trial.study_id, "could not store the result: " + completed.message(), now_unix_ms);
   results_waiting_.erase(trial.id);
-  runtime->optimizer->Tell(trial.parameters, metrics.cost);
+  if (trial.source == storage::TrialSource::kOptimizer) runtime->optimizer->Tell(trial.parameters, metrics.cost);
+  else runtime->optimizer->Observe(trial.parameters, metrics.cost);
   SnapshotPosterior(*runtime, now_unix_ms);
   if (*completed) runtime->row.state = storage::StudyState::kCompleted;
   ResultDecision accepted{true, false, "", *completed, false, std::nullopt};
@@ -663,6 +684,123 @@ Result<storage::StudyRow> Scheduler::CloneStudy(const std::string& name, const s
                                             "from '" + name + "'" + (changes.empty() ? "" : " with " + changes), who,
                                             now_unix_ms));
   return created;
+}
+
+namespace {
+
+// The gait {"duty": 0.5, ...} as a point in the study's space order: every searched parameter once, a
+// finite number inside its range and, for studies over the grid (ucl, grid), one of its grid values.
+Result<Point> PointOfGait(const StudyConfig& config, const nlohmann::json& gait) {
+  const std::vector<std::string> names = config.ParameterNames();
+  std::string listed;
+  for (const std::string& name : names) listed += (listed.empty() ? "" : ", ") + name;
+  if (!gait.is_object() || gait.empty())
+    return Status::InvalidArgument("the gait must name every searched parameter (" + listed + ")");
+  for (const auto& [key, value] : gait.items())
+    if (std::find(names.begin(), names.end(), key) == names.end())
+      return Status::InvalidArgument("the study does not search '" + key + "' (its parameters: " + listed + ")" +
+                                     DidYouMean(key, names));
+  const bool on_grid = config.algorithm == "ucl" || config.algorithm == "grid";
+  Point point;
+  for (const ParameterRange& range : config.space) {
+    if (!gait.contains(range.name)) return Status::InvalidArgument("the gait gives no " + range.name + " (needs " + listed + ")");
+    const nlohmann::json& value = gait.at(range.name);
+    if (!value.is_number() || !std::isfinite(value.get<double>()))
+      return Status::InvalidArgument(range.name + " must be a finite number");
+    const double x = value.get<double>();
+    if (!(x >= range.lower && x <= range.upper))
+      return Status::InvalidArgument(range.name + " = " + FormatNumber(x) + " is outside the study's range [" +
+                                     FormatNumber(range.lower) + ", " + FormatNumber(range.upper) + "]");
+    if (!on_grid) {
+      point.push_back(x);
+      continue;
+    }
+    // The grid value nearest x; within a millionth of a step it is that value.
+    const double step = (range.upper - range.lower) / (range.steps - 1);
+    const int index = static_cast<int>(std::lround((x - range.lower) / step));
+    const double nearest = range.GridValue(index);
+    if (std::abs(x - nearest) > 1e-6 * step) {
+      const int below = static_cast<int>(std::floor((x - range.lower) / step));
+      return Status::InvalidArgument(range.name + " = " + FormatNumber(x) + " is not on the study's grid (" +
+                                     std::to_string(range.steps) + " values from " + FormatNumber(range.lower) +
+                                     " to " + FormatNumber(range.upper) + "); the nearest are " +
+                                     FormatNumber(range.GridValue(below)) + " and " +
+                                     FormatNumber(range.GridValue(std::min(below + 1, range.steps - 1))));
+    }
+    point.push_back(nearest);
+  }
+  return point;
+}
+
+}  // namespace
+
+Result<std::pair<Scheduler::StudyRuntime*, Point>> Scheduler::GaitOfRunningStudy(const std::string& name,
+                                                                                 const nlohmann::json& gait,
+                                                                                 const std::string& verb) {
+  Result<StudyRuntime*> found = Require(name);
+  if (!found.ok()) return found.status();
+  StudyRuntime* runtime = *found;
+  if (runtime->row.state == storage::StudyState::kCompleted)
+    return Status::FailedPrecondition(verb + ": study '" + name + "' is complete; raise its budget first (gaitopt study extend " +
+                                      name + " --budget N)");
+  Result<Point> point = PointOfGait(runtime->config, gait);
+  if (!point.ok()) return point.status().Prefixed(verb + ": study '" + name + "': ");
+  if (Status ready = EnsureOptimizer(runtime); !ready.ok()) return ready;
+  return std::pair<StudyRuntime*, Point>(runtime, std::move(point).value());
+}
+
+Result<storage::QueuedGait> Scheduler::EnqueueGait(const std::string& name, const nlohmann::json& gait,
+                                                   const std::string& who, std::int64_t now_unix_ms) {
+  Result<std::pair<StudyRuntime*, Point>> found = GaitOfRunningStudy(name, gait, "study enqueue");
+  if (!found.ok()) return found.status();
+  auto& [runtime, point] = *found;
+  int completed = 0;
+  Result<int> outstanding = CountOutstanding(*runtime, &completed);
+  if (!outstanding.ok()) return outstanding.status();
+  const int left = runtime->config.budget - completed - *outstanding;
+  if (static_cast<int>(runtime->queued.size()) >= left)
+    return Status::FailedPrecondition("study enqueue: study '" + name + "' has " + std::to_string(std::max(left, 0)) +
+                                      " trial(s) of its budget left to hand out and " +
+                                      std::to_string(runtime->queued.size()) +
+                                      " gait(s) queued; raise its budget first (gaitopt study extend)");
+  const std::vector<std::string> names = runtime->config.ParameterNames();
+  std::string detail;
+  for (std::size_t i = 0; i < point.size(); ++i) detail += (i ? " " : "") + names[i] + "=" + FormatNumber(point[i]);
+  Result<storage::QueuedGait> queued =
+      store_->EnqueueGait({0, runtime->row.id, point, now_unix_ms, who},
+                          ManagementEvent(runtime->row.id, "gait_enqueued", detail, who, now_unix_ms));
+  if (!queued.ok()) return queued.status();
+  runtime->queued.push_back(*queued);
+  return queued;
+}
+
+Result<storage::TrialRow> Scheduler::TellResult(const std::string& name, const nlohmann::json& gait, double cost,
+                                                std::optional<double> speed_mps, const std::string& who,
+                                                std::int64_t now_unix_ms) {
+  if (!std::isfinite(cost)) return Status::InvalidArgument("study tell: the cost must be a finite number");
+  if (speed_mps && !std::isfinite(*speed_mps))
+    return Status::InvalidArgument("study tell: the speed must be a finite number of m/s");
+  Result<std::pair<StudyRuntime*, Point>> found = GaitOfRunningStudy(name, gait, "study tell");
+  if (!found.ok()) return found.status();
+  auto& [runtime, point] = *found;
+  storage::ToldResult told;
+  told.study_id = runtime->row.id;
+  told.parameters = point;
+  told.metrics.cost = cost;
+  told.metrics.reward = -cost;
+  const double not_measured = std::numeric_limits<double>::quiet_NaN();
+  told.metrics.speed_mps = speed_mps.value_or(not_measured);
+  told.metrics.harmonic_score = not_measured;
+  told.metrics.distance_m = not_measured;
+  told.now_unix_ms = now_unix_ms;
+  told.parameter_names = runtime->config.ParameterNames();
+  told.who = who;
+  Result<std::pair<storage::TrialRow, bool>> stored = store_->InsertToldTrial(told);
+  if (!stored.ok()) return stored.status();
+  runtime->optimizer->Observe(point, cost);
+  SnapshotPosterior(*runtime, now_unix_ms);
+  if (stored->second) runtime->row.state = storage::StudyState::kCompleted;
+  return stored->first;
 }
 
 }  // namespace gaitopt::server

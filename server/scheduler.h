@@ -84,6 +84,18 @@ class Scheduler {
   Status DeleteStudy(const std::string& name, const std::string& who, std::int64_t now_unix_ms);
   Result<storage::StudyRow> CloneStudy(const std::string& name, const std::string& new_name,
                                        const nlohmann::json& set, const std::string& who, std::int64_t now_unix_ms);
+  // Queues a gait ({"duty": 0.5, ...}, every searched parameter, inside the space, on the grid for ucl
+  // and grid studies): the study's next trials run the queued gaits, oldest first, before the optimiser
+  // is asked (after points waiting to run again). Their results are told to the optimiser as gaits it
+  // did not propose (Optimizer::Observe). Refused for a completed study and when the queue would outrun
+  // the budget.
+  Result<storage::QueuedGait> EnqueueGait(const std::string& name, const nlohmann::json& gait, const std::string& who,
+                                          std::int64_t now_unix_ms);
+  // Records a result measured by hand as a completed manual trial (no agent, no trace) and tells the
+  // optimiser (Observe). The gait as for EnqueueGait; the cost finite, the speed finite when given.
+  Result<storage::TrialRow> TellResult(const std::string& name, const nlohmann::json& gait, double cost,
+                                       std::optional<double> speed_mps, const std::string& who,
+                                       std::int64_t now_unix_ms);
 
   // The config of a study loaded or created by this scheduler, or nullptr.
   const StudyConfig* FindConfig(const std::string& study) const;
@@ -96,6 +108,7 @@ class Scheduler {
     StudyConfig config;
     std::unique_ptr<Optimizer> optimizer;  // null for a completed study until EnsureOptimizer
     std::deque<storage::TrialRow> retry_queue;  // abandoned trials whose point has not been reissued
+    std::deque<storage::QueuedGait> queued;     // gaits a person queued, not yet issued
   };
 
   Status Replay(StudyRuntime* runtime, const std::vector<storage::TrialRow>& trials);
@@ -132,6 +145,11 @@ class Scheduler {
   std::vector<std::string> DependentsOf(const std::string& study) const;
   // Re-reads the study's row after a change the store made.
   Status Refresh(StudyRuntime* runtime);
+  // Reads the study's queued gaits from the store.
+  Status LoadQueue(StudyRuntime* runtime);
+  // The running study a person adds a gait or result to, with the gait as a point; `verb` prefixes errors.
+  Result<std::pair<StudyRuntime*, Point>> GaitOfRunningStudy(const std::string& name, const nlohmann::json& gait,
+                                                             const std::string& verb);
 
   storage::ServerStore* store_;
   std::map<std::string, std::unique_ptr<StudyRuntime>> studies_;

@@ -217,7 +217,7 @@ void UclOptimizer::Tell(const Point& point, double cost) {
   if (!arm) return;
   ReleasePending(*arm);
   if (std::isfinite(cost)) {
-    Observe(*arm, -cost);
+    ObserveArm(*arm, -cost);
     steps_.push_back({'t', *arm, static_cast<int>(rewards_.size()), -cost});
   } else {
     steps_.push_back({'f', *arm, 0, 0.0});
@@ -233,7 +233,15 @@ void UclOptimizer::TellFailed(const Point& point) {
   (void)posterior_->CachePendingColumns(pending_);
 }
 
-void UclOptimizer::Observe(int arm, double reward) {
+void UclOptimizer::Observe(const Point& point, double cost) {
+  const std::optional<int> arm = grid_.NearestArm(point);
+  if (!arm || !std::isfinite(cost)) return;
+  ObserveArm(*arm, -cost);
+  steps_.push_back({'t', *arm, static_cast<int>(rewards_.size()), -cost});
+  (void)posterior_->CachePendingColumns(pending_);
+}
+
+void UclOptimizer::ObserveArm(int arm, double reward) {
   rewards_.emplace_back(arm, reward);
   const int n = static_cast<int>(rewards_.size());
   const bool restandardise = !prior_;

@@ -32,7 +32,9 @@
 // exp((Q_a - max Q) / temperature). Ask never runs out; the budget ends the study.
 //
 // Tell standardises the reward and conditions the posterior; it releases one pending instance of the arm.
-// TellFailed only releases the pending arm. A cost that is not finite is treated as a failure.
+// TellFailed only releases the pending arm. A cost that is not finite is treated as a failure. Observe
+// conditions the posterior on a gait it did not propose (on the arm nearest it; the scheduler accepts
+// only gaits on the grid) and releases nothing.
 //
 // The state is a pure function of the config, the prior data and the Ask/Tell sequence (the scheduler
 // replays it after a restart). Not thread-safe.
@@ -65,6 +67,7 @@ class UclOptimizer : public Optimizer {
   std::optional<Point> Ask() override;
   void Tell(const Point& point, double cost) override;
   void TellFailed(const Point& point) override;
+  void Observe(const Point& point, double cost) override;
   // The arm of the largest posterior mean reward.
   std::optional<Point> Recommendation() const override;
   // observation_count, HyperparametersJson() and SnapshotJson().
@@ -119,7 +122,7 @@ class UclOptimizer : public Optimizer {
   UclOptimizer(const StudyConfig& config, ArmGrid grid);
   Status BuildPrior(const PriorData& prior);
   Status RebuildPosterior();
-  void Observe(int arm, double reward);
+  void ObserveArm(int arm, double reward);
   bool Refit();
   void Restandardise();
   std::optional<int> NextDesignArm() const;

@@ -20,6 +20,15 @@ constexpr std::uintmax_t kFullCheckBytes = 64u << 20;
 
 }  // namespace
 
+const char* TrialSourceName(TrialSource source) {
+  switch (source) {
+    case TrialSource::kOptimizer: return "optimizer";
+    case TrialSource::kEnqueued: return "enqueued";
+    case TrialSource::kManual: return "manual";
+  }
+  return "optimizer";
+}
+
 const char* TrialStateName(TrialState state) {
   switch (state) {
     case TrialState::kIssued: return "issued";

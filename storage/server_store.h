@@ -23,10 +23,15 @@ namespace detail {
 class Database;
 }
 
-inline constexpr int kSchemaVersion = 4;
+inline constexpr int kSchemaVersion = 5;
 
 enum class TrialState { kIssued, kCompleted, kFailed, kAbandoned };
 const char* TrialStateName(TrialState state);  // "issued", "completed", "failed", "abandoned"
+
+// Where a trial's gait came from: the study's optimiser, the queue a person filled (`study enqueue`), or
+// a result a person measured and entered (`study tell`, a completed trial without agent or trace).
+enum class TrialSource { kOptimizer, kEnqueued, kManual };
+const char* TrialSourceName(TrialSource source);  // "optimizer", "enqueued", "manual"
 
 enum class StudyState { kRunning, kCompleted };
 const char* StudyStateName(StudyState state);  // "running", "completed"
@@ -47,8 +52,8 @@ struct StudyRow {
 
 struct TrialMetrics {
   double cost = 0.0;
-  double speed_mps = 0.0;
-  double harmonic_score = 0.0;
+  double speed_mps = 0.0;       // NaN (stored NULL) when not measured: a manual result without a speed
+  double harmonic_score = 0.0;  // NaN (stored NULL) for a manual result
   double reward = 0.0;
   double distance_m = 0.0;
   std::optional<double> energy_j;
@@ -73,6 +78,7 @@ struct TrialRow {
   std::optional<std::int64_t> tell_step;
   std::string reason;  // why it failed or was abandoned
   std::optional<TrialMetrics> metrics;  // completed trials only
+  TrialSource source = TrialSource::kOptimizer;
 };
 
 struct NewTrial {
@@ -85,6 +91,27 @@ struct NewTrial {
   std::int64_t issued_unix_ms = 0;
   std::optional<std::int64_t> retry_of;
   std::vector<std::string> parameter_names;  // the space's, for the event's detail ("duty=0.5 ...")
+  TrialSource source = TrialSource::kOptimizer;
+  std::optional<std::int64_t> queued_id;  // the queued gait this trial runs, removed from the queue with it
+};
+
+// A gait waiting in a study's queue (`study enqueue`): the next trials run these, oldest first.
+struct QueuedGait {
+  std::int64_t id = 0;
+  std::int64_t study_id = 0;
+  std::vector<double> parameters;  // in the study's space order
+  std::int64_t enqueued_unix_ms = 0;
+  std::string requested_by;
+};
+
+// A result measured by hand (`study tell`).
+struct ToldResult {
+  std::int64_t study_id = 0;
+  std::vector<double> parameters;
+  TrialMetrics metrics;
+  std::int64_t now_unix_ms = 0;
+  std::vector<std::string> parameter_names;
+  std::string who;
 };
 
 struct AgentRow {
@@ -189,6 +216,14 @@ class ServerStore {
   Status DeleteStudy(std::int64_t study_id, const EventRow& event);
   Result<std::optional<Trace>> LoadTrace(std::int64_t trial_id);
 
+  // The queue of gaits to run next, with its event; QueuedGaits lists a study's, oldest first.
+  Result<QueuedGait> EnqueueGait(const QueuedGait& gait, const EventRow& event);
+  Result<std::vector<QueuedGait>> QueuedGaits(std::int64_t study_id);
+  // Records a hand-measured result as a completed manual trial (ask and tell steps taken now, no trace),
+  // with its event, completing the study when it reaches the budget, in one transaction. Returns the
+  // trial and whether it finished the study.
+  Result<std::pair<TrialRow, bool>> InsertToldTrial(const ToldResult& told);
+
   // Calibrations: the newest one of a study is the one in force.
   Result<CalibrationRow> AddCalibration(const CalibrationRow& calibration);
   Result<std::optional<CalibrationRow>> LatestCalibration(std::int64_t study_id);
@@ -221,6 +256,9 @@ class ServerStore {
   Result<std::int64_t> NextStep(std::int64_t study_id);
   // Inside a transaction: the trial, which must be issued, and the ask/tell step its ending takes.
   Result<std::pair<TrialRow, std::int64_t>> IssuedTrialForTell(std::int64_t trial_id);
+  // Inside a transaction: completes a running study whose completed trials reach its budget, with the
+  // event; true when it did.
+  Result<bool> CompleteStudyAtBudget(std::int64_t study_id, std::int64_t now_unix_ms);
 
   // Each group of tables is implemented in its own file: studies.cc, trials.cc, posteriors.cc (posteriors and
   // calibrations), agents.cc (agents and events); server_store.cc opens the file.

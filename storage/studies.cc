@@ -111,6 +111,7 @@ Status ServerStore::DeleteStudy(std::int64_t study_id, const EventRow& event) {
       "DELETE FROM trials WHERE study_id = ?1",
       "DELETE FROM posteriors WHERE study_id = ?1",
       "DELETE FROM calibrations WHERE study_id = ?1",
+      "DELETE FROM queued_gaits WHERE study_id = ?1",
       "DELETE FROM studies WHERE id = ?1",
   };
   for (const char* statement : kStatements)

@@ -1,4 +1,5 @@
 // ServerStore: the trials and traces tables, and the study's ask/tell step counter.
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
@@ -17,6 +18,19 @@ using detail::Transaction;
 namespace {
 
 const std::string kSelectTrials = std::string("SELECT ") + kTrialColumns + " FROM trials ";
+
+// "duty=0.5 sweep_rad=1.2": for people, six significant digits (the rows keep them exact).
+std::string NamedParameters(const std::vector<double>& parameters, const std::vector<std::string>& names) {
+  std::ostringstream text;
+  text.precision(6);
+  for (std::size_t i = 0; i < parameters.size(); ++i) {
+    if (i > 0) text << " ";
+    if (i < names.size()) text << names[i];
+    else text << "p" << i;
+    text << "=" << parameters[i];
+  }
+  return text.str();
+}
 
 }  // namespace
 
@@ -48,11 +62,11 @@ Result<TrialRow> ServerStore::InsertIssuedTrial(const NewTrial& trial) {
   if (!step.ok()) return step.status();
   Result<Statement*> insert = db_->Bound(
       "INSERT INTO trials (study_id, seq, parameters_json, state, agent_id, request_seq, lease_token, "
-      "deadline_unix_ms, issued_unix_ms, retry_of, ask_step) "
+      "deadline_unix_ms, issued_unix_ms, retry_of, ask_step, source) "
       "VALUES (?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM trials WHERE study_id = ?1), ?2, 'issued', ?3, ?4, ?5, "
-      "?6, ?7, ?8, ?9) RETURNING id, seq",
+      "?6, ?7, ?8, ?9, ?10) RETURNING id, seq",
       trial.study_id, detail::EncodeParameters(trial.parameters), trial.agent_id, trial.request_seq, trial.lease_token,
-      trial.deadline_unix_ms, trial.issued_unix_ms, trial.retry_of, *step);
+      trial.deadline_unix_ms, trial.issued_unix_ms, trial.retry_of, *step, std::string(TrialSourceName(trial.source)));
   if (!insert.ok()) return insert.status();
   Result<std::optional<std::pair<std::int64_t, int>>> inserted =
       detail::QueryOne(*insert, [](const Statement& row) -> Result<std::pair<std::int64_t, int>> {
@@ -72,18 +86,18 @@ Result<TrialRow> ServerStore::InsertIssuedTrial(const NewTrial& trial) {
   issued.issued_unix_ms = trial.issued_unix_ms;
   issued.retry_of = trial.retry_of;
   issued.ask_step = *step;
-  // The event is for people: named parameters with six significant digits (the trial row has them exact).
-  std::ostringstream detail;
-  detail.precision(6);
-  detail << "seq " << issued.seq << ":";
-  for (std::size_t i = 0; i < trial.parameters.size(); ++i) {
-    detail << " ";
-    if (i < trial.parameter_names.size()) detail << trial.parameter_names[i];
-    else detail << "p" << i;
-    detail << "=" << trial.parameters[i];
+  issued.source = trial.source;
+  if (trial.queued_id) {
+    if (Status ran = db_->Run("DELETE FROM queued_gaits WHERE id = ? AND study_id = ?", *trial.queued_id, trial.study_id);
+        !ran.ok())
+      return ran;
+    if (db_->Changes() != 1)
+      return Status::FailedPrecondition("queued gait " + std::to_string(*trial.queued_id) + " is no longer queued");
   }
-  if (trial.retry_of) detail << " (retry of trial " << *trial.retry_of << ")";
-  EventRow event{0, trial.issued_unix_ms, trial.study_id, issued.id, trial.agent_id, "trial_issued", detail.str()};
+  std::string detail = "seq " + std::to_string(issued.seq) + ": " + NamedParameters(trial.parameters, trial.parameter_names);
+  if (trial.retry_of) detail += " (retry of trial " + std::to_string(*trial.retry_of) + ")";
+  if (trial.source == TrialSource::kEnqueued) detail += " (enqueued)";
+  EventRow event{0, trial.issued_unix_ms, trial.study_id, issued.id, trial.agent_id, "trial_issued", detail};
   if (Status recorded = InsertEvent(event); !recorded.ok()) return recorded;
   if (Status committed = transaction.Commit(); !committed.ok()) return committed;
   return issued;
@@ -148,20 +162,101 @@ Result<bool> ServerStore::CompleteTrial(std::int64_t trial_id, const TrialMetric
   EventRow event{0, now_unix_ms, trial.study_id, trial_id, trial.agent_id, "trial_completed", detail};
   if (Status recorded = InsertEvent(event); !recorded.ok()) return recorded;
 
-  // The study completes in the same transaction as the trial that reaches its budget.
+  Result<bool> study_completed = CompleteStudyAtBudget(trial.study_id, now_unix_ms);
+  if (!study_completed.ok()) return study_completed.status();
+  if (Status committed = transaction.Commit(); !committed.ok()) return committed;
+  return *study_completed;
+}
+
+// Inside a transaction: the study completes with the trial that reaches its budget.
+Result<bool> ServerStore::CompleteStudyAtBudget(std::int64_t study_id, std::int64_t now_unix_ms) {
   if (Status ran = db_->Run(
           "UPDATE studies SET state = 'completed', completed_unix_ms = ?1 WHERE id = ?2 AND state = 'running' AND "
           "budget <= (SELECT COUNT(*) FROM trials WHERE study_id = ?2 AND state = 'completed')",
-          now_unix_ms, trial.study_id);
+          now_unix_ms, study_id);
       !ran.ok())
     return ran;
   const bool study_completed = db_->Changes() > 0;
   if (study_completed) {
-    EventRow done{0, now_unix_ms, trial.study_id, std::nullopt, "", "study_completed", "budget reached"};
+    EventRow done{0, now_unix_ms, study_id, std::nullopt, "", "study_completed", "budget reached"};
     if (Status recorded = InsertEvent(done); !recorded.ok()) return recorded;
   }
-  if (Status committed = transaction.Commit(); !committed.ok()) return committed;
   return study_completed;
+}
+
+Result<QueuedGait> ServerStore::EnqueueGait(const QueuedGait& gait, const EventRow& event) {
+  Transaction transaction(db_.get());
+  if (!transaction.begun().ok()) return transaction.begun();
+  Result<Statement*> insert = db_->Bound(
+      "INSERT INTO queued_gaits (study_id, parameters_json, enqueued_unix_ms, requested_by) VALUES (?, ?, ?, ?) "
+      "RETURNING id",
+      gait.study_id, detail::EncodeParameters(gait.parameters), gait.enqueued_unix_ms, gait.requested_by);
+  if (!insert.ok()) return insert.status();
+  Result<std::optional<std::int64_t>> id =
+      detail::QueryOne(*insert, [](const Statement& row) -> Result<std::int64_t> { return row.Int(0); });
+  if (!id.ok()) return id.status();
+  if (!id->has_value()) return Status::Internal("queueing a gait returned no id");
+  if (Status recorded = InsertEvent(event); !recorded.ok()) return recorded;
+  if (Status committed = transaction.Commit(); !committed.ok()) return committed;
+  QueuedGait queued = gait;
+  queued.id = **id;
+  return queued;
+}
+
+Result<std::vector<QueuedGait>> ServerStore::QueuedGaits(std::int64_t study_id) {
+  Result<Statement*> query = db_->Bound(
+      "SELECT id, study_id, parameters_json, enqueued_unix_ms, requested_by FROM queued_gaits WHERE study_id = ? "
+      "ORDER BY id",
+      study_id);
+  if (!query.ok()) return query.status();
+  return detail::QueryAll(*query, [](const Statement& row) -> Result<QueuedGait> {
+    Result<std::vector<double>> parameters = detail::DecodeParameters(row.Text(2));
+    if (!parameters.ok()) return parameters.status().Prefixed("queued gait " + std::to_string(row.Int(0)) + ": ");
+    return QueuedGait{row.Int(0), row.Int(1), std::move(parameters).value(), row.Int(3), row.Text(4)};
+  });
+}
+
+Result<std::pair<TrialRow, bool>> ServerStore::InsertToldTrial(const ToldResult& told) {
+  Transaction transaction(db_.get());
+  if (!transaction.begun().ok()) return transaction.begun();
+  Result<std::int64_t> ask_step = NextStep(told.study_id);
+  if (!ask_step.ok()) return ask_step.status();
+  Result<std::int64_t> tell_step = NextStep(told.study_id);
+  if (!tell_step.ok()) return tell_step.status();
+  const TrialMetrics& m = told.metrics;
+  Result<Statement*> insert = db_->Bound(
+      "INSERT INTO trials (study_id, seq, parameters_json, state, agent_id, request_seq, lease_token, "
+      "deadline_unix_ms, issued_unix_ms, finished_unix_ms, ask_step, tell_step, reason, cost, speed_mps, "
+      "harmonic_score, reward, distance_m, timing_jitter_s, source) "
+      "VALUES (?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM trials WHERE study_id = ?1), ?2, 'completed', '', 0, 0, "
+      "?3, ?3, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, 0, 'manual') RETURNING id",
+      told.study_id, detail::EncodeParameters(told.parameters), told.now_unix_ms, *ask_step, *tell_step,
+      "measured by hand; entered by " + told.who, m.cost,
+      std::isfinite(m.speed_mps) ? std::optional<double>(m.speed_mps) : std::nullopt,
+      std::isfinite(m.harmonic_score) ? std::optional<double>(m.harmonic_score) : std::nullopt, m.reward,
+      std::isfinite(m.distance_m) ? std::optional<double>(m.distance_m) : std::nullopt);
+  if (!insert.ok()) return insert.status();
+  Result<std::optional<std::int64_t>> id =
+      detail::QueryOne(*insert, [](const Statement& row) -> Result<std::int64_t> { return row.Int(0); });
+  if (!id.ok()) return id.status();
+  if (!id->has_value()) return Status::Internal("inserting a told result returned no id");
+  char cost[64];
+  std::snprintf(cost, sizeof(cost), "cost %.6g", m.cost);
+  std::string detail = NamedParameters(told.parameters, told.parameter_names) + ": " + cost;
+  if (std::isfinite(m.speed_mps)) {
+    char speed[64];
+    std::snprintf(speed, sizeof(speed), ", speed %.4g m/s", m.speed_mps);
+    detail += speed;
+  }
+  EventRow event{0, told.now_unix_ms, told.study_id, **id, "", "result_told", detail + "; by " + told.who};
+  if (Status recorded = InsertEvent(event); !recorded.ok()) return recorded;
+  Result<bool> study_completed = CompleteStudyAtBudget(told.study_id, told.now_unix_ms);
+  if (!study_completed.ok()) return study_completed.status();
+  Result<std::optional<TrialRow>> trial = FindTrial(**id);
+  if (!trial.ok()) return trial.status();
+  if (!trial->has_value()) return Status::Internal("the told trial vanished");
+  if (Status committed = transaction.Commit(); !committed.ok()) return committed;
+  return std::pair<TrialRow, bool>(std::move(**trial), *study_completed);
 }
 
 Status ServerStore::EndTrial(std::int64_t trial_id, TrialState state, const std::string& reason,

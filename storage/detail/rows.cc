@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 
 namespace gaitopt::storage::detail {
 namespace {
@@ -11,6 +12,12 @@ Result<TrialState> ParseTrialState(const std::string& text, std::int64_t trial_i
   for (TrialState state : {TrialState::kIssued, TrialState::kCompleted, TrialState::kFailed, TrialState::kAbandoned})
     if (text == TrialStateName(state)) return state;
   return Status::Corruption("trial " + std::to_string(trial_id) + ": stored state '" + text + "' is not one gaitopt knows");
+}
+
+Result<TrialSource> ParseTrialSource(const std::string& text, std::int64_t trial_id) {
+  for (TrialSource source : {TrialSource::kOptimizer, TrialSource::kEnqueued, TrialSource::kManual})
+    if (text == TrialSourceName(source)) return source;
+  return Status::Corruption("trial " + std::to_string(trial_id) + ": stored source '" + text + "' is not one gaitopt knows");
 }
 
 }  // namespace
@@ -76,15 +83,19 @@ Result<TrialRow> ReadTrial(const Statement& row) {
       return Status::Corruption("trial " + std::to_string(trial.id) + " is completed but has no stored cost");
     TrialMetrics metrics;
     metrics.cost = row.Double(15);
-    metrics.speed_mps = row.Double(16);
-    metrics.harmonic_score = row.Double(17);
+    // NULL for a result entered by hand without them (`study tell`).
+    metrics.speed_mps = row.OptionalDouble(16).value_or(std::numeric_limits<double>::quiet_NaN());
+    metrics.harmonic_score = row.OptionalDouble(17).value_or(std::numeric_limits<double>::quiet_NaN());
     metrics.reward = row.Double(18);
-    metrics.distance_m = row.Double(19);
+    metrics.distance_m = row.OptionalDouble(19).value_or(std::numeric_limits<double>::quiet_NaN());
     metrics.energy_j = row.OptionalDouble(20);
     metrics.specific_resistance = row.OptionalDouble(21);
     metrics.timing_jitter_s = row.OptionalDouble(22).value_or(0.0);
     trial.metrics = metrics;
   }
+  Result<TrialSource> source = ParseTrialSource(row.Text(23), trial.id);
+  if (!source.ok()) return source.status();
+  trial.source = *source;
   return trial;
 }
 

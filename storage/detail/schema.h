@@ -112,6 +112,19 @@ ALTER TABLE agents ADD COLUMN authenticated INTEGER NOT NULL DEFAULT 0;
 ALTER TABLE studies ADD COLUMN stopped INTEGER NOT NULL DEFAULT 0;
 ALTER TABLE studies ADD COLUMN archived INTEGER NOT NULL DEFAULT 0;
 )sql",
+    // v5: gaits a lab queues by hand (`study enqueue`) and results it measured by hand (`study tell`).
+    R"sql(
+ALTER TABLE trials ADD COLUMN source TEXT NOT NULL DEFAULT 'optimizer'
+  CHECK (source IN ('optimizer', 'enqueued', 'manual'));
+CREATE TABLE queued_gaits (
+  id               INTEGER PRIMARY KEY,
+  study_id         INTEGER NOT NULL REFERENCES studies(id),
+  parameters_json  TEXT NOT NULL,
+  enqueued_unix_ms INTEGER NOT NULL,
+  requested_by     TEXT NOT NULL
+);
+CREATE INDEX queued_gaits_by_study ON queued_gaits (study_id);
+)sql",
 };
 
 inline constexpr const char* kOutboxMigrations[] = {

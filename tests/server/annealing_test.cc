@@ -106,6 +106,30 @@ TEST(AnnealingAcceptance, AfterAFailedInitialGaitTheFirstMeasuredProposalIsAccep
   EXPECT_EQ(optimizer.CurrentCost(), 5.0);
 }
 
+TEST(AnnealingObserve, AnObservedGaitBecomesCurrentOnlyWhenItCostsLess) {
+  AnnealingOptimizer optimizer(GaitBox(5));
+  const Point initial = *optimizer.Ask();
+  optimizer.Observe({0.5, 1.0, 0.0}, -3.0);  // while the initial gait is out: waits for it
+  EXPECT_EQ(optimizer.Current(), initial);
+  optimizer.Tell(initial, -1.0);
+  EXPECT_EQ(optimizer.Current(), (Point{0.5, 1.0, 0.0}));
+  EXPECT_EQ(optimizer.CurrentCost(), -3.0);
+  const double temperature = optimizer.Temperature();
+  optimizer.Observe({0.6, 1.1, 0.1}, -2.0);  // worse than the current one
+  EXPECT_EQ(optimizer.Current(), (Point{0.5, 1.0, 0.0}));
+  EXPECT_EQ(optimizer.Temperature(), temperature);
+  // The next proposal is drawn around the observed gait: one coordinate redrawn.
+  EXPECT_EQ(ChangedCoordinates(optimizer.Current(), *optimizer.Ask()).size(), 1u);
+}
+
+TEST(AnnealingObserve, AGaitObservedBeforeTheFirstAskStandsInForTheInitialGait) {
+  AnnealingOptimizer optimizer(GaitBox(6));
+  optimizer.Observe({0.4, 2.0, -0.5}, 7.0);
+  EXPECT_EQ(optimizer.Current(), (Point{0.4, 2.0, -0.5}));
+  EXPECT_EQ(optimizer.CurrentCost(), 7.0);
+  EXPECT_EQ(ChangedCoordinates(optimizer.Current(), *optimizer.Ask()).size(), 1u);
+}
+
 // --- Proposals -------------------------------------------------------------------------------------
 
 TEST(AnnealingProposals, EachRedrawsExactlyOneCoordinateInsideItsBoundsChosenUniformly) {

@@ -198,6 +198,130 @@ TEST_F(ManagementTest, DeleteRemovesAStudyWithItsDataButNotARunningOneOrAPrior) 
   EXPECT_TRUE(Ask("study.create", {{"study", Study("bound", 2)}}).ok());
 }
 
+TEST_F(ManagementTest, EnqueueRunsTheQueuedGaitNextMarkedAsEnqueued) {
+  Result<json> queued = Ask("study.enqueue", {{"name", "bound"}, {"gait", {{"sweep_rad", 1.1}, {"duty", 0.35}}}});
+  ASSERT_TRUE(queued.ok()) << queued.message();
+  const json& queue = queued->at("study").at("queued");
+  ASSERT_EQ(queue.size(), 1u);
+  EXPECT_EQ(queue[0].at("parameters"), (json{{"duty", 0.35}, {"sweep_rad", 1.1}}));
+  EXPECT_EQ(queue[0].at("requested_by"), "cli-test-1");
+  EXPECT_EQ(EventsOf("gait_enqueued").at(0).detail, "duty=0.35 sweep_rad=1.1; by cli-test-1");
+  // The budget has one more trial to hand out than is queued, and no more.
+  EXPECT_EQ(Ask("study.enqueue", {{"name", "bound"}, {"gait", {{"duty", 0.4}, {"sweep_rad", 1.0}}}}).message(), "");
+  EXPECT_EQ(Ask("study.enqueue", {{"name", "bound"}, {"gait", {{"duty", 0.5}, {"sweep_rad", 1.0}}}}).message(),
+            "study enqueue: study 'bound' has 2 trial(s) of its budget left to hand out and 2 gait(s) queued; raise "
+            "its budget first (gaitopt study extend)");
+  WorkDecision first = Request("a", 1);
+  ASSERT_EQ(first.status, WorkStatus::kRun) << first.reason;
+  EXPECT_EQ(first.trial->parameters, (Point{0.35, 1.1}));
+  EXPECT_EQ(first.trial->source, storage::TrialSource::kEnqueued);
+  EXPECT_EQ(Show("bound").at("queued").size(), 1u);
+  // A restarted server keeps the rest of the queue.
+  Scheduler restarted(store_.get());
+  ASSERT_TRUE(restarted.Load(kNow).ok());
+  WorkDecision second = restarted.RequestWork("b", "bound", 1, kNow);
+  ASSERT_EQ(second.status, WorkStatus::kRun) << second.reason;
+  EXPECT_EQ(second.trial->parameters, (Point{0.4, 1.0}));
+  EXPECT_TRUE(Show("bound").at("queued").empty());
+  const json trials = Ask("trials", {{"name", "bound"}}).value().at("trials");
+  EXPECT_EQ(trials[0].at("source"), "enqueued");
+  EXPECT_EQ(trials[1].at("source"), "enqueued");
+  EXPECT_NE(EventsOf("trial_issued").at(0).detail.find("(enqueued)"), std::string::npos);
+}
+
+TEST_F(ManagementTest, EnqueueAndTellRefuseAGaitOutsideTheStudyByName) {
+  const auto refusal = [this](const json& gait) {
+    return Ask("study.enqueue", {{"name", "bound"}, {"gait", gait}}).message();
+  };
+  EXPECT_EQ(refusal({{"dutty", 0.5}, {"sweep_rad", 1.0}}),
+            "study enqueue: study 'bound': the study does not search 'dutty' (its parameters: duty, sweep_rad); did "
+            "you mean 'duty'?");
+  EXPECT_EQ(refusal({{"duty", 0.5}}), "study enqueue: study 'bound': the gait gives no sweep_rad (needs duty, sweep_rad)");
+  EXPECT_EQ(refusal({{"duty", 0.9}, {"sweep_rad", 1.0}}),
+            "study enqueue: study 'bound': duty = 0.9 is outside the study's range [0.2, 0.8]");
+  EXPECT_EQ(refusal({{"duty", "half"}, {"sweep_rad", 1.0}}), "study enqueue: study 'bound': duty must be a finite number");
+  EXPECT_EQ(refusal(json()), "study enqueue: study 'bound': the gait must name every searched parameter (duty, sweep_rad)");
+  EXPECT_EQ(Ask("study.enqueue", {{"name", "nosuch"}, {"gait", {{"duty", 0.5}}}}).message(), "no study named 'nosuch'");
+  EXPECT_EQ(Ask("study.tell", {{"name", "bound"}, {"gait", {{"duty", 0.5}, {"sweep_rad", 1.0}}}}).message(),
+            "study.tell: needs cost, the measured cost (a number; lower is better)");
+  EXPECT_EQ(Ask("study.tell", {{"name", "bound"}, {"gait", {{"duty", 0.5}, {"sweep_rad", 1.0}}}, {"cost", 1.0},
+                               {"speed_mps", "fast"}})
+                .message(),
+            "study.tell: speed_mps must be a number");
+  EXPECT_EQ(Ask("study.tell", {{"name", "bound"}, {"gait", {{"duty", 0.1}, {"sweep_rad", 1.0}}}, {"cost", 1.0}}).message(),
+            "study tell: study 'bound': duty = 0.1 is outside the study's range [0.2, 0.8]");
+  // Nothing was stored by a refusal.
+  EXPECT_TRUE(Show("bound").at("queued").empty());
+  EXPECT_TRUE(Ask("trials", {{"name", "bound"}}).value().at("trials").empty());
+  EXPECT_TRUE(EventsOf("gait_enqueued").empty());
+  EXPECT_TRUE(EventsOf("result_told").empty());
+}
+
+TEST_F(ManagementTest, TellRecordsAManualResultThatCountsTowardsTheBudget) {
+  Result<json> told = Ask("study.tell", {{"name", "bound"},
+                                         {"gait", {{"duty", 0.5}, {"sweep_rad", 1.3}}},
+                                         {"cost", -12.5},
+                                         {"speed_mps", 0.4}});
+  ASSERT_TRUE(told.ok()) << told.message();
+  const json trial = Ask("trials", {{"name", "bound"}}).value().at("trials").at(0);
+  EXPECT_EQ(trial.at("id"), told->at("trial_id"));
+  EXPECT_EQ(trial.at("source"), "manual");
+  EXPECT_EQ(trial.at("state"), "completed");
+  EXPECT_EQ(trial.at("agent_id"), "");
+  EXPECT_EQ(trial.at("cost"), -12.5);
+  EXPECT_EQ(trial.at("reward"), 12.5);
+  EXPECT_EQ(trial.at("speed_mps"), 0.4);
+  EXPECT_TRUE(trial.at("harmonic_score").is_null());
+  EXPECT_TRUE(trial.at("distance_m").is_null());
+  EXPECT_EQ(trial.at("reason"), "measured by hand; entered by cli-test-1");
+  EXPECT_EQ(EventsOf("result_told").at(0).detail, "duty=0.5 sweep_rad=1.3: cost -12.5, speed 0.4 m/s; by cli-test-1");
+  // It is the study's best measured gait (random recommends the best measured one).
+  EXPECT_EQ(told->at("study").at("best").at("id"), told->at("trial_id"));
+  EXPECT_EQ(Ask("trace", {{"trial_id", told->at("trial_id")}}).message(),
+            "trial 1 has no trace: it is a result measured by hand (study tell)");
+  // The second result reaches the budget of 2: the study completes, and takes no more.
+  ASSERT_TRUE(Ask("study.tell", {{"name", "bound"}, {"gait", {{"duty", 0.6}, {"sweep_rad", 1.3}}}, {"cost", -3}}).ok());
+  EXPECT_EQ(Show("bound").at("state"), "completed");
+  EXPECT_EQ(Ask("study.tell", {{"name", "bound"}, {"gait", {{"duty", 0.6}, {"sweep_rad", 1.3}}}, {"cost", -3}}).message(),
+            "study tell: study 'bound' is complete; raise its budget first (gaitopt study extend bound --budget N)");
+  EXPECT_EQ(Ask("study.enqueue", {{"name", "bound"}, {"gait", {{"duty", 0.6}, {"sweep_rad", 1.3}}}}).message(),
+            "study enqueue: study 'bound' is complete; raise its budget first (gaitopt study extend bound --budget N)");
+}
+
+TEST_F(ManagementTest, UclTakesQueuedAndToldGaitsOnItsGridAndReplaysThemAfterARestart) {
+  json ucl = json::parse(R"({"name": "grid-ucl", "budget": 8, "algorithm": {"name": "ucl", "seed": 7},
+    "space": [{"name": "duty", "lower": 0.2, "upper": 0.8, "steps": 5},
+              {"name": "sweep_rad", "lower": 0.5, "upper": 2.0, "steps": 4}],
+    "gait": {"frequency_hz": 3.4, "offset_rad": 0.0},
+    "trial": {"duration_s": 10, "sample_rate_hz": 100, "settle_s": 2, "lease_grace_s": 5}})");
+  ASSERT_TRUE(Ask("study.create", {{"study", ucl}}).ok());
+  EXPECT_EQ(Ask("study.tell", {{"name", "grid-ucl"}, {"gait", {{"duty", 0.47}, {"sweep_rad", 1.0}}}, {"cost", -9}}).message(),
+            "study tell: study 'grid-ucl': duty = 0.47 is not on the study's grid (5 values from 0.2 to 0.8); the "
+            "nearest are 0.35 and 0.5");
+  ASSERT_TRUE(Ask("study.tell", {{"name", "grid-ucl"}, {"gait", {{"duty", 0.5}, {"sweep_rad", 1.0}}}, {"cost", -9}}).ok());
+  const std::int64_t study_id = store_->FindStudy("grid-ucl").value()->id;
+  Result<std::optional<storage::PosteriorRow>> posterior = store_->LatestPosterior(study_id);
+  ASSERT_TRUE(posterior.ok() && posterior->has_value());
+  EXPECT_EQ((*posterior)->trial_count, 1);  // the told result is in the model
+  ASSERT_TRUE(Ask("study.enqueue", {{"name", "grid-ucl"}, {"gait", {{"duty", 0.35}, {"sweep_rad", 2.0}}}}).ok());
+  std::vector<Point> issued;
+  for (const char* agent : {"a", "b", "c"}) {
+    WorkDecision work = scheduler_->RequestWork(agent, "grid-ucl", 1, kNow);
+    ASSERT_EQ(work.status, WorkStatus::kRun) << work.reason;
+    issued.push_back(work.trial->parameters);
+    if (issued.size() == 1) {
+      EXPECT_NEAR(work.trial->parameters.at(0), 0.35, 1e-15);  // the grid's value
+      EXPECT_EQ(work.trial->parameters.at(1), 2.0);
+      EXPECT_EQ(work.trial->source, storage::TrialSource::kEnqueued);
+    }
+  }
+  // A restart replays the told result and the queued gait where they happened: every stored proposal is
+  // the one the rebuilt optimiser makes.
+  Scheduler restarted(store_.get());
+  ASSERT_TRUE(restarted.Load(kNow).ok());
+  EXPECT_TRUE(EventsOf("replay_mismatch").empty());
+}
+
 TEST_F(ManagementTest, ManagementVerbsNeedAStudyName) {
   for (const char* verb : {"study.stop", "study.resume", "study.archive", "study.extend", "study.delete", "study.clone"}) {
     EXPECT_EQ(Ask(verb, json::object()).message(), std::string(verb) + ": needs a study name");

@@ -16,6 +16,7 @@
 #include <numbers>
 #include <optional>
 #include <string>
+#include <limits>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -183,6 +184,44 @@ TEST(NelderMead, InitialCostsToldInAnyOrderGiveTheSameReflection) {
   // The worst vertex (0.2, 0.2) reflected through the centroid (0.4, 0.4) of the other two.
   EXPECT_NEAR((*a)[0], 0.6, 1e-15);
   EXPECT_NEAR((*a)[1], 0.6, 1e-15);
+}
+
+TEST(NelderMead, AnObservedBetterGaitReplacesTheWorstVertexAtTheEndOfTheIteration) {
+  NelderMeadOptimizer optimizer = UnitSquare();
+  std::vector<Point> initial;
+  for (int k = 0; k < 3; ++k) initial.push_back(*optimizer.Ask());
+  optimizer.Observe({0.5, 0.5}, 0.5);  // a hand-tuned gait, better than every vertex
+  EXPECT_FALSE(optimizer.Ask().has_value());  // it does not answer the vertices that are out
+  const std::vector<double> costs = {3.0, 2.0, 1.0};
+  for (int k = 0; k < 3; ++k) optimizer.Tell(initial[k], costs[k]);
+  EXPECT_EQ(optimizer.BestVertex(), (Point{0.5, 0.5}));
+  EXPECT_EQ(optimizer.BestCost(), 0.5);
+  // The simplex is now (0.5, 0.5), (0.2, 0.6), (0.6, 0.2): the worst (0.6, 0.2) is reflected through
+  // the centroid (0.35, 0.55) of the other two, to (0.1, 0.9).
+  const std::optional<Point> reflected = optimizer.Ask();
+  ASSERT_TRUE(reflected);
+  EXPECT_NEAR((*reflected)[0], 0.1, 1e-15);
+  EXPECT_NEAR((*reflected)[1], 0.9, 1e-15);
+}
+
+TEST(NelderMead, AnObservedGaitThatIsWorseOrWouldFlattenTheSimplexChangesNothing) {
+  NelderMeadOptimizer plain = UnitSquare();
+  NelderMeadOptimizer observed = UnitSquare();
+  std::vector<Point> initial;
+  for (int k = 0; k < 3; ++k) {
+    initial.push_back(*plain.Ask());
+    ASSERT_TRUE(observed.Ask().has_value());
+  }
+  observed.Observe({0.9, 0.9}, 4.0);  // worse than every vertex
+  observed.Observe({0.4, 0.4}, 0.1);  // on the line through (0.2, 0.6) and (0.6, 0.2): degenerate
+  observed.Observe({0.7, 0.7}, std::numeric_limits<double>::quiet_NaN());
+  const std::vector<double> costs = {3.0, 2.0, 1.0};
+  for (int k = 0; k < 3; ++k) {
+    plain.Tell(initial[k], costs[k]);
+    observed.Tell(initial[k], costs[k]);
+  }
+  EXPECT_EQ(observed.BestVertex(), plain.BestVertex());
+  EXPECT_EQ(observed.Ask(), plain.Ask());
 }
 
 TEST(NelderMead, WaitsForTheReflectedPointBeforeProposingAnother) {

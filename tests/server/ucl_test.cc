@@ -147,6 +147,28 @@ TEST(UclIndex, TellReleasesThePendingArmAndTellFailedReleasesItWithoutAnObservat
   EXPECT_EQ(ucl->posterior().observation_count(), 1);
 }
 
+TEST(UclIndex, AnObservedGaitConditionsThePosteriorAndReleasesNoPendingArm) {
+  const StudyConfig config = MustParse(UclStudy());
+  std::unique_ptr<UclOptimizer> ucl = MustCreate(config);
+  ASSERT_TRUE(ucl);
+  const Point asked = ucl->Ask().value();
+  const ArmGrid grid(config.space);
+  const int arm = grid.NearestArm(asked).value();
+  const double sd_before = ucl->posterior().stddev()(arm);
+  ucl->Observe(asked, -5.0);  // the same gait, measured by hand: it does not answer the trial that is out
+  EXPECT_EQ(ucl->pending(), std::vector<int>{arm});
+  EXPECT_EQ(ucl->posterior().observation_count(), 1);
+  EXPECT_EQ(ucl->reward_mean(), 5.0);
+  EXPECT_LT(ucl->posterior().stddev()(arm), sd_before);
+  ucl->Observe(grid.PointOf((arm + 7) % grid.arms()), -1.0);
+  EXPECT_EQ(ucl->posterior().observation_count(), 2);
+  ucl->Observe(asked, std::nan(""));  // nothing measured: nothing observed
+  EXPECT_EQ(ucl->posterior().observation_count(), 2);
+  ucl->Tell(asked, -4.0);
+  EXPECT_TRUE(ucl->pending().empty());
+  EXPECT_EQ(ucl->posterior().observation_count(), 3);
+}
+
 TEST(UclIndex, ANonFiniteCostCountsAsAFailure) {
   std::unique_ptr<UclOptimizer> ucl = MustCreate(MustParse(UclStudy()));
   ASSERT_TRUE(ucl);

@@ -58,7 +58,7 @@ class ServerStoreTest : public ::testing::TestWithParam<bool> {
     return created.ok() ? *created : StudyRow{};
   }
   TrialRow Issue(std::int64_t study_id, const std::string& agent, std::int64_t request_seq) {
-    NewTrial trial{study_id, {0.5, 1.25, -0.125}, agent, request_seq, 0xfedcba9876543210ULL, 5000, 1000, {}, {"duty", "sweep_rad", "offset_rad"}};
+    NewTrial trial{study_id, {0.5, 1.25, -0.125}, agent, request_seq, 0xfedcba9876543210ULL, 5000, 1000, {}, {"duty", "sweep_rad", "offset_rad"}, TrialSource::kOptimizer, std::nullopt};
     Result<TrialRow> issued = store_->InsertIssuedTrial(trial);
     EXPECT_TRUE(issued.ok()) << issued.message();
     return issued.ok() ? *issued : TrialRow{};
