@@ -63,11 +63,12 @@ Result<nlohmann::json> AnswerQuery(storage::ServerStore* store, const std::strin
   }
   if (verb == "regret") return RegretJson(store, body);
   if (verb == "events") return EventsJson(store, name);
-  if (verb == "trace") {
+  if (verb == "trace" || verb == "trial") {
     if (!body.contains("trial_id") || !body.at("trial_id").is_number_integer() ||
         body.at("trial_id").get<long long>() < 1)
-      return Status::InvalidArgument("trace: trial_id must be an integer >= 1");
-    return TraceJson(store, body.at("trial_id").get<std::int64_t>());
+      return Status::InvalidArgument(verb + ": trial_id must be an integer >= 1");
+    const std::int64_t trial_id = body.at("trial_id").get<std::int64_t>();
+    return verb == "trace" ? TraceJson(store, trial_id) : TrialOnlyJson(store, trial_id);
   }
   return Status::InvalidArgument("unknown verb '" + verb + "'");
 }

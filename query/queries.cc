@@ -389,6 +389,21 @@ Result<json> TraceJson(storage::ServerStore* store, std::int64_t trial_id) {
                          {"y_m", samples.y_m}}}};
 }
 
+Result<json> TrialOnlyJson(storage::ServerStore* store, std::int64_t trial_id) {
+  Result<std::optional<TrialRow>> trial = store->FindTrial(trial_id);
+  if (!trial.ok()) return trial.status();
+  if (!trial->has_value()) return Status::NotFound("no trial " + std::to_string(trial_id));
+  Result<std::optional<storage::StudyRow>> study = store->FindStudyById((*trial)->study_id);
+  if (!study.ok()) return study.status();
+  if (!study->has_value()) return Status::Corruption("trial " + std::to_string(trial_id) + " belongs to no study");
+  const std::vector<std::string> names = ParameterNames(**study);
+  return json{{"study", (*study)->name},
+              {"parameter_names", names},
+              {"trial", TrialJson(**trial, names)},
+              {"has_trace", (*trial)->state == storage::TrialState::kCompleted &&
+                                (*trial)->source != storage::TrialSource::kManual}};
+}
+
 Result<json> EventsJson(storage::ServerStore* store, const std::string& name) {
   std::optional<std::int64_t> study_id;
   if (!name.empty()) {

@@ -51,6 +51,8 @@ Result<nlohmann::json> AgentsJson(storage::ServerStore* store, bool include_gone
 // {alpha, harmonics, window_hz, settle_s}, "trace": {sample_rate_hz, samples, t_s, z_m, x_m, y_m}}.
 // NotFound for an unknown trial or one without a trace (not completed).
 Result<nlohmann::json> TraceJson(storage::ServerStore* store, std::int64_t trial_id);
+// One trial without its samples (any state): {"study", "parameter_names", "trial", "has_trace"}.
+Result<nlohmann::json> TrialOnlyJson(storage::ServerStore* store, std::int64_t trial_id);
 // {"study": name|null, "events": [ {id, unix_ms, study_id, trial_id, agent_id, kind, detail}, ... ]}
 Result<nlohmann::json> EventsJson(storage::ServerStore* store, const std::string& name);
 

@@ -18,4 +18,6 @@ Result<nlohmann::json> StudyFile::Answer(const std::string& verb, const nlohmann
   return AnswerQuery(store_.get(), verb, body.dump());
 }
 
+Result<std::int64_t> StudyFile::DataVersion() { return store_->DataVersion(); }
+
 }  // namespace gaitopt::query

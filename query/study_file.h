@@ -27,6 +27,8 @@ class StudyFile {
   // The answer to a read verb ("study.list", "study.show", "trials", "best", "posterior", "regret",
   // "agents", "events") with its request body.
   Result<nlohmann::json> Answer(const std::string& verb, const nlohmann::json& body);
+  // Changes whenever the writer (the server) commits: poll it to watch the file.
+  Result<std::int64_t> DataVersion();
 
  private:
   explicit StudyFile(std::unique_ptr<storage::ServerStore> store);

@@ -107,6 +107,15 @@ Result<std::int64_t> ServerStore::CapPages(std::int64_t pages) {
   return cap->value_or(0);
 }
 
+Result<std::int64_t> ServerStore::DataVersion() {
+  Result<Statement> query = db_->Prepare("PRAGMA data_version");
+  if (!query.ok()) return query.status();
+  Result<std::optional<std::int64_t>> version =
+      detail::QueryOne(&*query, [](const Statement& row) -> Result<std::int64_t> { return row.Int(0); });
+  if (!version.ok()) return version.status();
+  return version->value_or(0);
+}
+
 Result<std::string> ServerStore::QuickCheck() { return CheckReport(db_.get(), "PRAGMA quick_check", "; "); }
 
 Result<std::string> ServerStore::IntegrityCheck() { return CheckReport(db_.get(), "PRAGMA integrity_check", "\n"); }

@@ -248,6 +248,9 @@ class ServerStore {
   // Caps the file at `pages` pages (PRAGMA max_page_count) on this connection, 0 for SQLite's default:
   // past it every write fails as a full disk does. Returns the cap in force.
   Result<std::int64_t> CapPages(std::int64_t pages);
+  // PRAGMA data_version: a number that changes when another connection (the server) commits to the file,
+  // for a reader that watches it.
+  Result<std::int64_t> DataVersion();
   int schema_version() const { return schema_version_; }
 
  private:

@@ -43,3 +43,4 @@ gaitopt_integration_test(study_management 128)
 gaitopt_integration_test(secured_robot 123)  # and ROS 2 domain 126
 set_tests_properties(integration.secured_robot PROPERTIES RUN_SERIAL TRUE)
 set_tests_properties(integration.secured_capture PROPERTIES SKIP_RETURN_CODE 77)
+gaitopt_integration_test(web_dashboard 129)
