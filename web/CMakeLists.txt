@@ -1,7 +1,7 @@
 # gaitopt-web, the read-only web dashboard (cpp-httplib, Debian's libcpp-httplib-dev). Its script and
 # style sheet are compiled in (assets.h, generated from static/ at configure time).
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS static/dashboard.js static/dashboard.css)
 file(READ static/dashboard.js GAITOPT_WEB_JS)
 file(READ static/dashboard.css GAITOPT_WEB_CSS)

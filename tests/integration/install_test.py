@@ -1,4 +1,4 @@
-"""`cmake --install` puts a working set of programs into a prefix: the four binaries answer --help and
+"""`cmake --install` puts a working set of programs into a prefix: the five binaries answer --help and
 --version, the systemd units start the binaries of that prefix, the example configs are there, and the
 installed server and simulation agent, with the installed loopback DDS config and study file, run a study
 to completion that the installed command line then reads."""
@@ -9,7 +9,7 @@ import subprocess
 
 from harness import Cluster, run
 
-PROGRAMS = ["gaitopt-server", "gaitopt", "gaitopt-sim", "gaitopt-robot"]
+PROGRAMS = ["gaitopt-server", "gaitopt", "gaitopt-sim", "gaitopt-robot", "gaitopt-web"]
 
 
 def main(cluster):
