@@ -22,6 +22,9 @@ namespace {
 
 constexpr const char* kSessionCookie = "gaitopt_token";
 constexpr auto kKeepAlive = std::chrono::seconds(15);
+constexpr int kThreads = 16;
+// Each live stream keeps a thread: at most this many at once, so pages and plots still get threads.
+constexpr int kMaxLiveStreams = 12;
 
 // Text made safe inside an HTML attribute or element.
 std::string HtmlEscape(const std::string& text) {
@@ -126,6 +129,7 @@ struct Dashboard::Impl {
   std::mutex file_mutex;  // one SQLite connection, many server threads
   httplib::Server server;
   std::atomic<bool> stopping{false};
+  std::atomic<int> live_streams{0};
 
   Result<json> Answer(const std::string& verb, const json& body) {
     std::lock_guard<std::mutex> lock(file_mutex);
@@ -216,6 +220,12 @@ struct Dashboard::Impl {
       std::optional<std::int64_t> sent_version;
       std::chrono::steady_clock::time_point last_write = std::chrono::steady_clock::now();
     };
+    if (live_streams.fetch_add(1) >= kMaxLiveStreams) {
+      live_streams.fetch_sub(1);
+      res.set_header("Retry-After", "10");
+      return SendError(res, 503, "too many live pages are open (" + std::to_string(kMaxLiveStreams) +
+                                     "); close one, or reload later");
+    }
     auto stream = std::make_shared<Stream>();
     res.set_header("X-Accel-Buffering", "no");
     res.set_chunked_content_provider("text/event-stream", [this, name, stream](std::size_t, httplib::DataSink& sink) {
@@ -238,7 +248,7 @@ struct Dashboard::Impl {
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(options.poll_ms));
       return !stopping.load();
-    });
+    }, [this](bool) { live_streams.fetch_sub(1); });
   }
 
   void Routes() {
@@ -319,7 +329,7 @@ Result<std::unique_ptr<Dashboard>> Dashboard::Open(const DashboardOptions& optio
   impl->file = std::move(file).value();
   impl->server.set_keep_alive_timeout(5);
   impl->server.set_payload_max_length(64 * 1024);  // nothing is uploaded to a read-only view
-  impl->server.new_task_queue = [] { return new httplib::ThreadPool(16); };
+  impl->server.new_task_queue = [] { return new httplib::ThreadPool(kThreads); };
   impl->Routes();
   return std::unique_ptr<Dashboard>(new Dashboard(std::move(impl)));
 }

@@ -7,7 +7,8 @@
 // line's --json gives them); "/plot/{trace,fft,history,regret,posterior,parallel}.svg?name=|id=" (fft also
 // &compare=ID). "/live[?name=N]" is a server-sent event stream: an "update" event, with the study's show
 // answer (or the study list), when the stream opens and whenever the database changes (PRAGMA data_version,
-// polled), and a comment line every 15 s so proxies keep it open.
+// polled), and a comment line every 15 s so proxies keep it open. Each stream holds one of the 16 server
+// threads; a 13th concurrent stream is answered 503.
 //
 // Read-only: the database is opened read-only, and every method but GET and HEAD is answered 405. A
 // dashboard bound to an address other than loopback needs a token: a request must carry it as
