@@ -350,28 +350,36 @@ Result<json> AgentsJson(storage::ServerStore* store, bool include_gone) {
   return json{{"agents", list}};
 }
 
-Result<json> TraceJson(storage::ServerStore* store, std::int64_t trial_id) {
+// A trial with the study it belongs to; NotFound when there is no such trial.
+Result<std::pair<TrialRow, storage::StudyRow>> TrialAndStudy(storage::ServerStore* store, std::int64_t trial_id) {
   Result<std::optional<TrialRow>> trial = store->FindTrial(trial_id);
   if (!trial.ok()) return trial.status();
   if (!trial->has_value()) return Status::NotFound("no trial " + std::to_string(trial_id));
   Result<std::optional<storage::StudyRow>> study = store->FindStudyById((*trial)->study_id);
   if (!study.ok()) return study.status();
   if (!study->has_value()) return Status::Corruption("trial " + std::to_string(trial_id) + " belongs to no study");
+  return std::pair<TrialRow, storage::StudyRow>(std::move(**trial), std::move(**study));
+}
+
+Result<json> TraceJson(storage::ServerStore* store, std::int64_t trial_id) {
+  Result<std::pair<TrialRow, storage::StudyRow>> found = TrialAndStudy(store, trial_id);
+  if (!found.ok()) return found.status();
+  const auto& [trial, study] = *found;
   Result<std::optional<Trace>> trace = store->LoadTrace(trial_id);
   if (!trace.ok()) return trace.status();
-  if (!trace->has_value() && (*trial)->source == storage::TrialSource::kManual)
+  if (!trace->has_value() && trial.source == storage::TrialSource::kManual)
     return Status::NotFound("trial " + std::to_string(trial_id) +
                             " has no trace: it is a result measured by hand (study tell)");
   if (!trace->has_value())
     return Status::NotFound("trial " + std::to_string(trial_id) + " has no stored trace (it is " +
-                            storage::TrialStateName((*trial)->state) + ")");
-  Result<StudyConfig> config = ParseStudy((*study)->config_json);
-  if (!config.ok()) return Status::Corruption("study '" + (*study)->name + "': stored config: " + config.message());
-  const BuehlerGait gait = config->GaitAt((*trial)->parameters);
+                            storage::TrialStateName(trial.state) + ")");
+  Result<StudyConfig> config = ParseStudy(study.config_json);
+  if (!config.ok()) return Status::Corruption("study '" + study.name + "': stored config: " + config.message());
+  const BuehlerGait gait = config->GaitAt(trial.parameters);
   const Trace& samples = **trace;
-  return json{{"study", (*study)->name},
+  return json{{"study", study.name},
               {"parameter_names", config->ParameterNames()},
-              {"trial", TrialJson(**trial, ParameterNames(**study))},
+              {"trial", TrialJson(trial, ParameterNames(study))},
               {"gait", {{"frequency_hz", gait.frequency_hz},
                         {"duty", gait.duty},
                         {"sweep_rad", gait.sweep_rad},
@@ -390,18 +398,15 @@ Result<json> TraceJson(storage::ServerStore* store, std::int64_t trial_id) {
 }
 
 Result<json> TrialOnlyJson(storage::ServerStore* store, std::int64_t trial_id) {
-  Result<std::optional<TrialRow>> trial = store->FindTrial(trial_id);
-  if (!trial.ok()) return trial.status();
-  if (!trial->has_value()) return Status::NotFound("no trial " + std::to_string(trial_id));
-  Result<std::optional<storage::StudyRow>> study = store->FindStudyById((*trial)->study_id);
-  if (!study.ok()) return study.status();
-  if (!study->has_value()) return Status::Corruption("trial " + std::to_string(trial_id) + " belongs to no study");
-  const std::vector<std::string> names = ParameterNames(**study);
-  return json{{"study", (*study)->name},
+  Result<std::pair<TrialRow, storage::StudyRow>> found = TrialAndStudy(store, trial_id);
+  if (!found.ok()) return found.status();
+  const auto& [trial, study] = *found;
+  const std::vector<std::string> names = ParameterNames(study);
+  return json{{"study", study.name},
               {"parameter_names", names},
-              {"trial", TrialJson(**trial, names)},
-              {"has_trace", (*trial)->state == storage::TrialState::kCompleted &&
-                                (*trial)->source != storage::TrialSource::kManual}};
+              {"trial", TrialJson(trial, names)},
+              {"has_trace", trial.state == storage::TrialState::kCompleted &&
+                                trial.source != storage::TrialSource::kManual}};
 }
 
 Result<json> EventsJson(storage::ServerStore* store, const std::string& name) {

@@ -219,20 +219,24 @@ std::string Trials(const json& answer, bool csv) {
       csv ? std::vector<const char*>{"cost", "speed_mps", "harmonic_score", "reward", "specific_resistance",
                                      "energy_j", "distance_m"}
           : std::vector<const char*>{"cost", "speed_mps", "harmonic_score", "specific_resistance"};
-  std::vector<std::string> header = {"seq", "id", "state", "agent_id", "source"};
+  std::vector<std::string> header = {"seq", "id", "state", "agent_id"};
+  if (!csv) header.push_back("source");
   for (const json& name : names) header.push_back(name.get<std::string>());
   header.insert(header.end(), metrics.begin(), metrics.end());
   if (csv) {
-    header.insert(header.end(), {"issued_unix_ms", "finished_unix_ms", "reason"});
+    // Columns added later go at the end, so scripts that read the older ones by position keep working.
+    header.insert(header.end(), {"issued_unix_ms", "finished_unix_ms", "reason", "deadline_unix_ms", "retry_of",
+                                 "timing_jitter_s", "source"});
   } else {
     header.insert(header.end(), {"finished", "reason"});
   }
   std::vector<std::vector<std::string>> rows = {header};
   const char* format = csv ? "%.17g" : "%.4g";
   for (const json& trial : answer.at("trials")) {
+    const std::string source = Text(trial.value("source", json("optimizer")));
     std::vector<std::string> row = {std::to_string(trial.at("seq").get<int>()), trial.at("id").dump(),
-                                    Text(trial.at("state")), Text(trial.at("agent_id")),
-                                    Text(trial.value("source", json("optimizer")))};
+                                    Text(trial.at("state")), Text(trial.at("agent_id"))};
+    if (!csv) row.push_back(source);
     for (const json& name : names) row.push_back(Number(trial.at("parameters").at(name.get<std::string>()), format));
     for (const char* column : metrics) row.push_back(Number(trial.at(column), format));
     if (csv) {
@@ -242,6 +246,12 @@ std::string Trials(const json& answer, bool csv) {
       row.push_back(Time(trial.at("finished_unix_ms")));
     }
     row.push_back(trial.at("reason").get<std::string>());
+    if (csv) {
+      row.push_back(trial.at("deadline_unix_ms").dump());
+      row.push_back(trial.at("retry_of").is_null() ? "" : trial.at("retry_of").dump());
+      row.push_back(Number(trial.at("timing_jitter_s"), format));
+      row.push_back(source);
+    }
     rows.push_back(row);
   }
   return csv ? Csv(rows) : Table(rows);

@@ -568,38 +568,34 @@ storage::EventRow ManagementEvent(std::optional<std::int64_t> study_id, const st
 
 }  // namespace
 
-Result<storage::StudyRow> Scheduler::StopStudy(const std::string& name, bool stop, const std::string& who,
-                                               std::int64_t now_unix_ms) {
+Result<storage::StudyRow> Scheduler::SetFlag(const std::string& name, const std::string& flag, bool value,
+                                             const std::string& event_kind, const std::string& state_word,
+                                             const std::string& who, std::int64_t now_unix_ms) {
   Result<StudyRuntime*> runtime = Require(name);
   if (!runtime.ok()) return runtime.status();
   storage::StudyRow& row = (*runtime)->row;
-  if (stop && row.state == storage::StudyState::kCompleted)
-    return Status::FailedPrecondition("study '" + name + "' is complete; there is nothing to stop");
-  if (row.stopped == stop)
-    return Status::FailedPrecondition("study '" + name + "' is " + (stop ? "already stopped" : "not stopped"));
-  if (Status changed = store_->SetStudyFlag(row.id, "stopped", stop,
-                                            ManagementEvent(row.id, stop ? "study_stopped" : "study_resumed",
-                                                            "", who, now_unix_ms));
+  const bool current = flag == "stopped" ? row.stopped : row.archived;
+  if (current == value)
+    return Status::FailedPrecondition("study '" + name + "' is " + (value ? "already " : "not ") + state_word);
+  if (Status changed = store_->SetStudyFlag(row.id, flag, value, ManagementEvent(row.id, event_kind, "", who, now_unix_ms));
       !changed.ok())
     return changed;
   if (Status refreshed = Refresh(*runtime); !refreshed.ok()) return refreshed;
   return row;
 }
 
+Result<storage::StudyRow> Scheduler::StopStudy(const std::string& name, bool stop, const std::string& who,
+                                               std::int64_t now_unix_ms) {
+  const StudyRuntime* runtime = Find(name);
+  if (stop && runtime != nullptr && runtime->row.state == storage::StudyState::kCompleted)
+    return Status::FailedPrecondition("study '" + name + "' is complete; there is nothing to stop");
+  return SetFlag(name, "stopped", stop, stop ? "study_stopped" : "study_resumed", "stopped", who, now_unix_ms);
+}
+
 Result<storage::StudyRow> Scheduler::ArchiveStudy(const std::string& name, bool archive, const std::string& who,
                                                   std::int64_t now_unix_ms) {
-  Result<StudyRuntime*> runtime = Require(name);
-  if (!runtime.ok()) return runtime.status();
-  storage::StudyRow& row = (*runtime)->row;
-  if (row.archived == archive)
-    return Status::FailedPrecondition("study '" + name + "' is " + (archive ? "already archived" : "not archived"));
-  if (Status changed = store_->SetStudyFlag(row.id, "archived", archive,
-                                            ManagementEvent(row.id, archive ? "study_archived" : "study_unarchived",
-                                                            "", who, now_unix_ms));
-      !changed.ok())
-    return changed;
-  if (Status refreshed = Refresh(*runtime); !refreshed.ok()) return refreshed;
-  return row;
+  return SetFlag(name, "archived", archive, archive ? "study_archived" : "study_unarchived", "archived", who,
+                 now_unix_ms);
 }
 
 Result<storage::StudyRow> Scheduler::ExtendStudy(const std::string& name, int budget, const std::string& who,

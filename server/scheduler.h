@@ -143,6 +143,11 @@ class Scheduler {
   Result<StudyRuntime*> Require(const std::string& study);
   // The studies whose prior is `study`.
   std::vector<std::string> DependentsOf(const std::string& study) const;
+  // Sets the study's "stopped" or "archived" flag with its event; refused, as "already <state_word>" or
+  // "not <state_word>", when it has that value.
+  Result<storage::StudyRow> SetFlag(const std::string& name, const std::string& flag, bool value,
+                                    const std::string& event_kind, const std::string& state_word,
+                                    const std::string& who, std::int64_t now_unix_ms);
   // Re-reads the study's row after a change the store made.
   Status Refresh(StudyRuntime* runtime);
   // Reads the study's queued gaits from the store.

@@ -26,22 +26,6 @@ constexpr int kThreads = 16;
 // Each live stream keeps a thread: at most this many at once, so pages and plots still get threads.
 constexpr int kMaxLiveStreams = 12;
 
-// Text made safe inside an HTML attribute or element.
-std::string HtmlEscape(const std::string& text) {
-  std::string safe;
-  for (char c : text) {
-    switch (c) {
-      case '&': safe += "&amp;"; break;
-      case '<': safe += "&lt;"; break;
-      case '>': safe += "&gt;"; break;
-      case '"': safe += "&quot;"; break;
-      case '\'': safe += "&#39;"; break;
-      default: safe += c;
-    }
-  }
-  return safe;
-}
-
 // Equal strings, in a time that does not depend on where they first differ (the length is not secret).
 bool SameToken(const std::string& given, const std::string& token) {
   if (given.size() != token.size()) return false;
@@ -89,7 +73,7 @@ void SendError(httplib::Response& res, int status, const std::string& message) {
 
 // The page shell: dashboard.js draws it from data-page and its data-* attributes.
 std::string PageHtml(const std::string& title, const std::string& page, const std::string& attributes) {
-  return "<!doctype html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" + HtmlEscape(title) +
+  return "<!doctype html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" + plot::Escape(title) +
          " - gaitopt</title>\n<link rel=\"stylesheet\" href=\"/static/dashboard.css\">\n</head>\n<body data-page=\"" +
          page + "\"" + attributes +
          ">\n<header><a href=\"/\">gaitopt</a><span id=\"live\" class=\"live\">connecting...</span></header>\n"
@@ -268,7 +252,7 @@ struct Dashboard::Impl {
     server.Get("/study", [](const httplib::Request& req, httplib::Response& res) {
       const std::string name = req.has_param("name") ? req.get_param_value("name") : "";
       if (name.empty()) return SendError(res, 400, "/study needs ?name=STUDY");
-      res.set_content(PageHtml("study " + name, "study", " data-name=\"" + HtmlEscape(name) + "\""),
+      res.set_content(PageHtml("study " + name, "study", " data-name=\"" + plot::Escape(name) + "\""),
                       "text/html; charset=utf-8");
     });
     server.Get("/trial", [](const httplib::Request& req, httplib::Response& res) {

@@ -323,7 +323,8 @@ TEST_F(ManagementTest, UclTakesQueuedAndToldGaitsOnItsGridAndReplaysThemAfterARe
 }
 
 TEST_F(ManagementTest, ManagementVerbsNeedAStudyName) {
-  for (const char* verb : {"study.stop", "study.resume", "study.archive", "study.extend", "study.delete", "study.clone"}) {
+  for (const char* verb : {"study.stop", "study.resume", "study.archive", "study.extend", "study.delete", "study.clone",
+                           "study.enqueue", "study.tell"}) {
     EXPECT_EQ(Ask(verb, json::object()).message(), std::string(verb) + ": needs a study name");
     EXPECT_EQ(AnswerControl(scheduler_.get(), store_.get(), verb, "[", kNow, "x").code(), StatusCode::kInvalidArgument);
   }
