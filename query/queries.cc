@@ -1,5 +1,7 @@
 #include "query/queries.h"
 
+#include "query/posterior_snapshot.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -104,7 +106,9 @@ Result<std::optional<Posterior>> LoadPosterior(storage::ServerStore* store, cons
   Result<std::optional<storage::PosteriorRow>> row = store->LatestPosterior(study.id);
   if (!row.ok()) return row.status();
   if (!row->has_value()) return std::optional<Posterior>();
-  Posterior posterior{*config, **row, json::parse((*row)->snapshot, nullptr, false),
+  Result<json> snapshot = DecodeSnapshot((*row)->snapshot);
+  if (!snapshot.ok()) return snapshot.status().Prefixed("study '" + study.name + "': ");
+  Posterior posterior{*config, **row, std::move(snapshot).value(),
                       json::parse((*row)->hyperparameters_json, nullptr, false)};
   const int arms = static_cast<int>(config->GridSize());
   for (const char* key : {"mean_reward", "sd_reward", "ucl_reward"})

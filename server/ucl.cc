@@ -1,5 +1,7 @@
 #include "server/ucl.h"
 
+#include "query/posterior_snapshot.h"
+
 #include <nlohmann/json.hpp>
 
 #include <Eigen/Cholesky>
@@ -326,19 +328,20 @@ std::optional<Point> UclOptimizer::Recommendation() const {
 }
 
 std::optional<ModelSnapshot> UclOptimizer::Snapshot() const {
-  return ModelSnapshot{posterior().observation_count(), HyperparametersJson(), SnapshotJson()};
+  return ModelSnapshot{posterior().observation_count(), HyperparametersJson(), SnapshotData()};
 }
 
-std::string UclOptimizer::SnapshotJson() const {
+std::string UclOptimizer::SnapshotData() const {
   const Eigen::VectorXd sd = posterior_->stddev();
   const Eigen::VectorXd q = Index(ask_count_ + 1);
-  json mean_reward = json::array(), sd_reward = json::array(), ucl_reward = json::array(),
-       prior_mean_reward = json::array();
-  for (int arm = 0; arm < grid_.arms(); ++arm) {
-    mean_reward.push_back(reward_mean_ + reward_sd_ * posterior_->mean()(arm));
-    sd_reward.push_back(reward_sd_ * sd(arm));
-    ucl_reward.push_back(reward_mean_ + reward_sd_ * q(arm));
-    prior_mean_reward.push_back(reward_mean_ + reward_sd_ * sim_mean_(arm));
+  const auto arms = static_cast<std::size_t>(grid_.arms());
+  std::vector<double> mean_reward(arms), sd_reward(arms), ucl_reward(arms), prior_mean_reward(arms);
+  for (std::size_t arm = 0; arm < arms; ++arm) {
+    const auto a = static_cast<Eigen::Index>(arm);
+    mean_reward[arm] = reward_mean_ + reward_sd_ * posterior_->mean()(a);
+    sd_reward[arm] = reward_sd_ * sd(a);
+    ucl_reward[arm] = reward_mean_ + reward_sd_ * q(a);
+    prior_mean_reward[arm] = reward_mean_ + reward_sd_ * sim_mean_(a);
   }
   std::map<int, int> counts;
   for (const gp::Observation& observation : posterior_->observations()) ++counts[observation.arm];
@@ -350,19 +353,17 @@ std::string UclOptimizer::SnapshotJson() const {
     if (step.kind == 't') steps.push_back({{"tell", step.t}, {"arm", step.arm}, {"reward", step.reward}});
     if (step.kind == 'f') steps.push_back({{"failed", true}, {"arm", step.arm}});
   }
-  return json{{"format", 2},
-              {"arms", grid_.arms()},
-              {"observations_total", posterior_->observation_count()},
-              {"next_t", ask_count_ + 1},
-              {"quantile", UclQuantile(ask_count_ + 1)},
-              {"pending", pending_},
-              {"observations", observations},
-              {"mean_reward", mean_reward},
-              {"sd_reward", sd_reward},
-              {"ucl_reward", ucl_reward},
-              {"prior_mean_reward", prior_mean_reward},
-              {"steps", steps}}
-      .dump();
+  const json header = {{"arms", grid_.arms()},
+                       {"observations_total", posterior_->observation_count()},
+                       {"next_t", ask_count_ + 1},
+                       {"quantile", UclQuantile(ask_count_ + 1)},
+                       {"pending", pending_},
+                       {"observations", observations},
+                       {"steps", steps}};
+  return query::EncodeSnapshot(header, {{"mean_reward", std::move(mean_reward)},
+                                        {"sd_reward", std::move(sd_reward)},
+                                        {"ucl_reward", std::move(ucl_reward)},
+                                        {"prior_mean_reward", std::move(prior_mean_reward)}});
 }
 
 json UclOptimizer::KernelJson(const gp::MaternHyper& hyper) const {

@@ -70,7 +70,7 @@ class UclOptimizer : public Optimizer {
   void Observe(const Point& point, double cost) override;
   // The arm of the largest posterior mean reward.
   std::optional<Point> Recommendation() const override;
-  // observation_count, HyperparametersJson() and SnapshotJson().
+  // observation_count, HyperparametersJson() and SnapshotData().
   std::optional<ModelSnapshot> Snapshot() const override;
 
   // The standard deviation of the standardised reward at every arm given the pending arms, and the UCL
@@ -86,9 +86,10 @@ class UclOptimizer : public Optimizer {
   double reward_sd() const { return reward_sd_; }
 
   // The stored snapshot (documented in README "gaitopt posterior"): per arm, in reward units R = -C,
-  // mean_reward, sd_reward (without pending) and ucl_reward (the index the next Ask ranks by, given the
-  // pending arms), plus the pending arms and the observation counts. JSON text.
-  std::string SnapshotJson() const;
+  // mean_reward, sd_reward (without pending), ucl_reward (the index the next Ask ranks by, given the
+  // pending arms) and prior_mean_reward, plus the pending arms, the observation counts and the ask/tell
+  // steps; in query/posterior_snapshot.h's binary format 3.
+  std::string SnapshotData() const;
   // The model (README "gaitopt posterior"): {"model": "none" | "plain" | "affine", "length_scales": {name:
   // l}, "signal_variance", "noise_variance" (the current kernel: delta's for affine), "source", "fits",
   // "noise_floor", "minimum_fit_observations", "reward_mean", "reward_sd", "prior": null | {"arms",

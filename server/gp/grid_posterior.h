@@ -94,7 +94,7 @@ class GridPosterior {
   // number of them). Observe of a kept arm then needs no pass over V (its new row of V is that column over
   // the pivot), VarianceGivenPending of kept arms none either, and every kept column is downdated in O(M)
   // per observation. A bandit with trials in flight keeps its pending arms here: each trial then costs one
-  // pass over V instead of two. Rebuild and ObserveBatch clear the cache; Serialize does not store it.
+  // pass over V instead of two. Rebuild and ObserveBatch clear the cache.
   // Results agree with the uncached ones to rounding, and are a deterministic function of the call
   // sequence. Fails (and changes nothing) when an arm is off the grid.
   Status CachePendingColumns(const std::vector<int>& arms);
@@ -132,13 +132,6 @@ class GridPosterior {
   // Bytes held by the posterior's matrices, capacity included (V dominates: 8·M·capacity).
   std::size_t MemoryBytes() const;
 
-  // The whole state as bytes (a SQLite blob): grid, prior, hyper-parameters, observations, L, w, V, mean
-  // and variance as raw IEEE doubles in this machine's byte order (a marker detects a foreign one), about
-  // 8·M·(n + d + 3) + 8·n^2 bytes. Deserialize gives back a posterior whose mean and variance are bit
-  // for bit the same and which answers every later call exactly as the original would (same build).
-  std::string Serialize() const;
-  // Fails on bytes that are truncated, from another format version or byte order, or inconsistent.
-  static Result<GridPosterior> Deserialize(std::string_view bytes);
 
  private:
   GridPosterior() = default;

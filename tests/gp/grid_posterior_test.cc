@@ -187,36 +187,6 @@ TEST(GridPosterior, PendingEqualsObservingTheCurrentMean) {
   EXPECT_LT((*shrunk)(7), (*once)(7));
 }
 
-TEST(GridPosterior, SnapshotRoundTripIsBitIdenticalAndContinuesIdentically) {
-  const Study study(45);
-  GridPosterior original = study.Observed(30);
-  ASSERT_TRUE(original.Rebuild(study.hyper).ok());  // a state with a rebuilt part and an incremental part
-  for (int t = 30; t < 40; ++t) {
-    const Observation& o = study.trials[static_cast<std::size_t>(t)];
-    ASSERT_TRUE(original.Observe(o.arm, o.y, o.noise_multiplier).ok());
-  }
-  const std::string bytes = original.Serialize();
-  Result<GridPosterior> restored = GridPosterior::Deserialize(bytes);
-  ASSERT_TRUE(restored.ok()) << restored.message();
-  EXPECT_TRUE(BitIdentical(restored->mean(), original.mean()));
-  EXPECT_TRUE(BitIdentical(restored->variance(), original.variance()));
-  EXPECT_EQ(restored->observation_count(), 40);
-  EXPECT_EQ(restored->LogMarginalLikelihood(), original.LogMarginalLikelihood());
-
-  for (int t = 40; t < 45; ++t) {
-    const Observation& o = study.trials[static_cast<std::size_t>(t)];
-    ASSERT_TRUE(original.Observe(o.arm, o.y, o.noise_multiplier).ok());
-    ASSERT_TRUE(restored->Observe(o.arm, o.y, o.noise_multiplier).ok());
-  }
-  EXPECT_TRUE(BitIdentical(restored->mean(), original.mean()));
-  EXPECT_TRUE(BitIdentical(restored->variance(), original.variance()));
-  const auto pending_original = original.VarianceGivenPending({3, 99});
-  const auto pending_restored = restored->VarianceGivenPending({3, 99});
-  ASSERT_TRUE(pending_original.ok() && pending_restored.ok());
-  EXPECT_TRUE(BitIdentical(*pending_original, *pending_restored));
-  EXPECT_EQ(restored->Serialize(), original.Serialize());
-}
-
 TEST(GridPosterior, CachedPendingColumnsGiveTheUncachedPosteriorAndPendingVariance) {
   // A bandit with two trials in flight: before each observation the next two arms are pending, and the
   // cached twin keeps them (CachePendingColumns) while the plain one recomputes from V every time.
@@ -259,23 +229,6 @@ TEST(GridPosterior, CapacityDoesNotChangeResults) {
   EXPECT_TRUE(BitIdentical(reserved.mean(), grown.mean()));
   EXPECT_TRUE(BitIdentical(reserved.variance(), grown.variance()));
   EXPECT_GT(reserved.MemoryBytes(), grown.MemoryBytes());
-}
-
-TEST(GridPosterior, DeserializeRejectsTruncatedOrForeignBytes) {
-  const Study study(5);
-  const std::string bytes = study.Observed(5).Serialize();
-  EXPECT_FALSE(GridPosterior::Deserialize("").ok());
-  EXPECT_FALSE(GridPosterior::Deserialize(bytes.substr(0, bytes.size() - 1)).ok());
-  EXPECT_FALSE(GridPosterior::Deserialize(bytes + "x").ok());
-  std::string foreign = bytes;
-  foreign[0] = 'X';
-  EXPECT_FALSE(GridPosterior::Deserialize(foreign).ok());
-  std::string huge = bytes;
-  const std::int64_t arms = std::int64_t{1} << 40;
-  std::memcpy(huge.data() + 12, &arms, sizeof arms);  // the M field after magic and byte-order marker
-  const auto rejected = GridPosterior::Deserialize(huge);
-  ASSERT_FALSE(rejected.ok());
-  EXPECT_NE(rejected.message().find("inconsistent sizes"), std::string::npos) << rejected.message();
 }
 
 TEST(GridPosterior, RejectsBadObservationsWithoutChangingState) {

@@ -3,6 +3,7 @@
 // are refused by name.
 #include "query/control.h"
 #include "query/queries.h"
+#include "query/posterior_snapshot.h"
 
 #include <gtest/gtest.h>
 
@@ -20,6 +21,33 @@
 
 namespace gaitopt::server {
 namespace {
+
+TEST(PosteriorSnapshot, BinaryArraysRoundTripExactlyAndTheOldJsonFormatStillReads) {
+  const std::vector<double> mean = {-1.5, 0.1 + 0.2, std::numeric_limits<double>::denorm_min(), 1e300};
+  const std::vector<double> sd = {0.25, 0.5, 0.75, 1.0};
+  const std::string bytes = query::EncodeSnapshot({{"arms", 4}, {"next_t", 7}, {"pending", {2, 3}}},
+                                                  {{"mean_reward", mean}, {"sd_reward", sd}});
+  EXPECT_EQ(bytes.rfind("gaitopt-posterior-snapshot 3\n", 0), 0u);
+  // The arrays are the doubles themselves, the last one last.
+  EXPECT_EQ(bytes.substr(bytes.size() - 32), std::string(reinterpret_cast<const char*>(sd.data()), 32));
+  Result<nlohmann::json> decoded = query::DecodeSnapshot(bytes);
+  ASSERT_TRUE(decoded.ok()) << decoded.message();
+  EXPECT_EQ(decoded->at("format"), 3);
+  EXPECT_EQ(decoded->at("next_t"), 7);
+  EXPECT_EQ(decoded->at("pending"), nlohmann::json({2, 3}));
+  EXPECT_EQ(decoded->at("mean_reward").get<std::vector<double>>(), mean);  // bit for bit
+  EXPECT_EQ(decoded->at("sd_reward").get<std::vector<double>>(), sd);
+  EXPECT_FALSE(decoded->contains("arrays"));
+  Result<nlohmann::json> old = query::DecodeSnapshot(R"({"format": 2, "arms": 1, "mean_reward": [0.5]})");
+  ASSERT_TRUE(old.ok());
+  EXPECT_EQ(old->at("mean_reward"), nlohmann::json({0.5}));
+  for (const std::string& broken : {bytes.substr(0, bytes.size() - 1), bytes.substr(0, 20), std::string("{nope"),
+                                    std::string("garbage"), std::string()}) {
+    const Result<nlohmann::json> refused = query::DecodeSnapshot(broken);
+    EXPECT_EQ(refused.code(), StatusCode::kCorruption) << broken.size();
+    EXPECT_NE(refused.message().find("the stored posterior snapshot is not readable"), std::string::npos);
+  }
+}
 
 using nlohmann::json;
 using storage::TrialRow;
