@@ -294,6 +294,7 @@ struct Dashboard::Impl {
       server.Get(std::string("/plot/") + kind + ".svg",
                  [this, kind = std::string(kind)](const httplib::Request& req, httplib::Response& res) { Plot(req, res, kind); });
     }
+    server.Get("/favicon.ico", [](const httplib::Request&, httplib::Response& res) { res.status = 204; });
     server.Get("/live", [this](const httplib::Request& req, httplib::Response& res) { Live(req, res); });
     server.set_error_handler([](const httplib::Request&, httplib::Response& res) {
       if (res.status == 404 && res.body.empty()) SendError(res, 404, "no such page");

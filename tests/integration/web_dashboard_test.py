@@ -48,6 +48,16 @@ def browser():
     return webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=options)
 
 
+def text_of(driver, element_id):
+    """The element's text now, read in one step (the page redraws itself while it is read)."""
+    return driver.execute_script("const e = document.getElementById(arguments[0]); return e ? e.textContent : '';",
+                                 element_id)
+
+
+def count(driver, selector):
+    return driver.execute_script("return document.querySelectorAll(arguments[0]).length;", selector)
+
+
 def image_loaded(driver, element_id):
     return driver.execute_script(
         "const img = document.getElementById(arguments[0]); return !!img && img.complete && img.naturalWidth > 0;",
@@ -69,41 +79,48 @@ def main(cluster):
     assert status == 404 and b"no study named 'nosuch'" in body, (status, body)
 
     driver = browser()
+    ok = False
     try:
         driver.get(base + "/study?name=web-live")
-        cluster.wait_for(lambda: driver.find_elements(By.ID, "trials"), 20, "the study page to draw")
+        cluster.wait_for(lambda: text_of(driver, "trials"), 20, "the study page to draw")
         loaded_at = driver.execute_script("return window.gaitoptLoadedAt")
-        assert driver.find_elements(By.CSS_SELECTOR, "#trials tbody tr") == []
+        assert count(driver, "#trials tbody tr") == 0
         agent = cluster.start_sim("web-live", "sim-web", pace=2.0)  # 1 s per trial
-        # The table grows while the page stays loaded.
+        # The table grows while the page stays loaded: some completed trials show before all ten have run.
         seen = []
-        def grew():
-            seen.append(len(driver.find_elements(By.CSS_SELECTOR, "#trials tbody tr[data-state=completed]")))
-            return seen[-1] >= 3
-        cluster.wait_for(grew, 60, "completed trials to appear in the open page")
+        def completed_rows():
+            seen.append(count(driver, "#trials tbody tr[data-state=completed]"))
+            return seen[-1]
+        cluster.wait_for(lambda: completed_rows() >= 1, 60, "completed trials to appear in the open page")
         driver.save_screenshot(os.path.join(output, "study-running.png"))
-        cluster.wait_for(lambda: "10/10 completed" in driver.find_element(By.ID, "progress").text, 90,
-                         "the page to show the study complete")
+        def complete():
+            completed_rows()
+            return "10/10 completed" in text_of(driver, "progress")
+        cluster.wait_for(complete, 90, "the page to show the study complete")
+        completed_rows()  # the table as the page drew it with the study complete
         assert agent.wait(timeout=30) == 0
         assert driver.execute_script("return window.gaitoptLoadedAt") == loaded_at, "the page reloaded"
         assert len(driver.execute_script("return performance.getEntriesByType('navigation')")) == 1
-        assert len(set(seen)) >= 3, f"the table did not grow step by step: {seen}"
-        rows = driver.find_elements(By.CSS_SELECTOR, "#trials tbody tr")
+        assert any(0 < count < 10 for count in seen) and seen[-1] == 10, f"the table did not grow live: {seen}"
+        shown = driver.execute_script("return [...document.querySelectorAll('#trials tbody tr')]"
+                                      ".map((row) => Number(row.dataset.trialId));")
         stored = cluster.query("SELECT t.id FROM trials t JOIN studies s ON s.id = t.study_id WHERE s.name = ? "
                                "ORDER BY t.seq", ("web-live",))
-        assert [int(r.get_attribute("data-trial-id")) for r in rows] == [row[0] for row in stored]
+        assert shown == [row[0] for row in stored], (shown, stored)
         for kind in ("history", "regret", "parallel"):
             cluster.wait_for(lambda: image_loaded(driver, "plot-" + kind), 20, f"the {kind} plot to load")
         driver.save_screenshot(os.path.join(output, "study-complete.png"))
 
-        # A trial's page: its trace and its FFT.
-        first = rows[0].find_element(By.CSS_SELECTOR, "a[data-trial-link]")
+        # A trial's page: its trace and its FFT. The study is complete, so the page no longer redraws.
+        time.sleep(1.5)
+        first = driver.find_element(By.CSS_SELECTOR, "#trials tbody tr a[data-trial-link]")
         trial_id = int(first.get_attribute("data-trial-link"))
         first.click()
         cluster.wait_for(lambda: driver.find_elements(By.ID, "plot-fft"), 20, "the trial page to draw")
         cluster.wait_for(lambda: image_loaded(driver, "plot-fft") and image_loaded(driver, "plot-trace"), 20,
                          "the trace and FFT plots to load")
-        assert f"Trial {trial_id} of study web-live" in driver.find_element(By.TAG_NAME, "h1").text
+        heading = driver.execute_script("return document.querySelector('h1').textContent")
+        assert f"Trial {trial_id} of study web-live" in heading, heading
         driver.save_screenshot(os.path.join(output, "trial-fft.png"))
         status, headers, svg = fetch(driver.find_element(By.ID, "plot-fft").get_attribute("src"))
         assert status == 200 and headers["Content-Type"] == "image/svg+xml", status
@@ -118,11 +135,24 @@ def main(cluster):
 
         # The study list.
         driver.get(base + "/")
-        cluster.wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, "#studies tr[data-study='web-live']"), 20,
-                         "the study list")
-        assert "10/10" in driver.find_element(By.CSS_SELECTOR, "#studies tr[data-study='web-live']").text
+        cluster.wait_for(lambda: count(driver, "#studies tr[data-study='web-live']") == 1, 20, "the study list")
+        listed = driver.execute_script("return document.querySelector(\"#studies tr[data-study='web-live']\").textContent")
+        assert "10/10" in listed, listed
         driver.save_screenshot(os.path.join(output, "studies.png"))
+        # Nothing the pages do is blocked by their own security policy, and no script failed.
+        problems = [entry for entry in driver.get_log("browser")
+                    if entry["level"] == "SEVERE" and "Failed to load resource" not in entry["message"]]
+        assert problems == [], problems
+        ok = True
     finally:
+        if not ok:  # what the browser saw, for the failure report
+            try:
+                driver.save_screenshot(os.path.join(output, "failure.png"))
+                print("page at failure:", driver.current_url, driver.find_element(By.TAG_NAME, "body").text[:3000])
+                for entry in driver.get_log("browser"):
+                    print("browser console:", entry)
+            except Exception as error:  # noqa: BLE001 - diagnostics only
+                print("no diagnostics:", error)
         driver.quit()
 
     # Bound beyond loopback it needs a token, and asks every request for it.

@@ -100,15 +100,24 @@ async function drawList() {
 
 const plotVersion = {value: 0};
 
+// An SVG plot; one that cannot be drawn yet (e.g. regret before any completed trial) says so instead.
+function plotImage(src, id, title) {
+  const img = element("img", {class: "plot", id, src, alt: title});
+  img.addEventListener("error", () => img.replaceWith(element("p", {class: "no-plot", id,
+      text: "(" + title + ": not available yet)"})));
+  return img;
+}
+
 function plot(kind, name, title) {
-  const src = "/plot/" + kind + ".svg?name=" + encodeURIComponent(name);
-  return element("figure", {}, element("img", {class: "plot", id: "plot-" + kind, "data-src": src,
-                                               src: src + "&v=" + plotVersion.value, alt: title}));
+  const src = "/plot/" + kind + ".svg?name=" + encodeURIComponent(name) + "&v=" + plotVersion.value;
+  return element("figure", {}, plotImage(src, "plot-" + kind, title));
 }
 
 function progressBar(done, budget) {
   const bar = element("div", {class: "bar", id: "progress"});
-  bar.append(element("div", {class: "done", style: "width:" + Math.min(100, 100 * done / Math.max(1, budget)) + "%"}));
+  const filled = element("div", {class: "done"});
+  filled.style.width = Math.min(100, 100 * done / Math.max(1, budget)) + "%";  // CSSOM: allowed by the CSP
+  bar.append(filled);
   bar.append(element("span", {text: done + "/" + budget + " completed"}));
   return bar;
 }
@@ -190,10 +199,10 @@ async function drawTrial() {
                          element("input", {name: "compare", size: "6", value: compare || ""}),
                          element("button", {type: "submit", text: "overlay"}));
     parts.push(element("h2", {text: "Trace"}),
-               element("figure", {}, element("img", {class: "plot", id: "plot-trace", src: "/plot/trace.svg?id=" + trial.id,
-                                                     alt: "height and position traces"})),
+               element("figure", {}, plotImage("/plot/trace.svg?id=" + trial.id, "plot-trace",
+                                               "height and position traces")),
                element("h2", {text: "Spectrum"}), form,
-               element("figure", {}, element("img", {class: "plot", id: "plot-fft", src: fft, alt: "FFT of the height"})));
+               element("figure", {}, plotImage(fft, "plot-fft", "FFT of the height")));
   } else {
     parts.push(element("p", {text: "This trial has no trace (" + (trial.source === "manual"
         ? "a result measured by hand" : trial.state) + ")."}));
