@@ -11,8 +11,11 @@
 
 namespace {
 
+// New verbs go at the end: a seed's first byte keeps naming the verb it was written for.
 const char* const kVerbs[] = {"study.create", "study.list", "study.show", "trials",  "best", "posterior",
-                              "regret",       "agents",     "events",     "study.calibration.add", "ping"};
+                              "regret",       "agents",     "events",     "study.calibration.add", "ping",
+                              "study.enqueue", "study.tell", "trace", "trial", "study.stop", "study.resume",
+                              "study.extend", "study.clone", "study.archive"};
 
 }  // namespace
 

@@ -127,6 +127,15 @@ void ControlSeeds(const fs::path& dir) {
                                             {"max_joint_torque_nm", 1.0}, {"leg_mass_kg", 1.0}}},
                                  {"sse", 1.0}, {"rms", 0.5}, {"samples", 3}}.dump());
   put(10, "ping", "");
+  put(11, "study-enqueue", R"({"name": "fuzz-1", "gait": {"duty": 0.5, "sweep_rad": 1.2}})");
+  put(12, "study-tell", R"({"name": "fuzz-1", "gait": {"duty": 0.45, "sweep_rad": 0.9}, "cost": -3.5, "speed_mps": 0.4})");
+  put(13, "trace", R"({"trial_id": 1})");
+  put(14, "trial", R"({"trial_id": 1})");
+  put(15, "study-stop", R"({"name": "fuzz-1"})");
+  put(16, "study-resume", R"({"name": "fuzz-1"})");
+  put(17, "study-extend", R"({"name": "fuzz-1", "budget": 50})");
+  put(18, "study-clone", R"({"name": "fuzz-1", "new_name": "fuzz-clone", "set": {"budget": 3}})");
+  put(19, "study-archive", R"({"name": "fuzz-1"})");
   Write(dir, "raw-verb", std::string(1, '\xff') + "study.delete\n{\"name\": \"fuzz-1\"}");
 }
 
