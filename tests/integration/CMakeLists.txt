@@ -44,3 +44,6 @@ gaitopt_integration_test(secured_robot 123)  # and ROS 2 domain 126
 set_tests_properties(integration.secured_robot PROPERTIES RUN_SERIAL TRUE)
 set_tests_properties(integration.secured_capture PROPERTIES SKIP_RETURN_CODE 77)
 gaitopt_integration_test(web_dashboard 129)
+# Chromium is several busy processes: it runs alone, so the DDS Security handshakes and real-time loops of
+# the other tests do not share the two cores with it.
+set_tests_properties(integration.web_dashboard PROPERTIES RUN_SERIAL TRUE)

@@ -29,7 +29,10 @@ def capture_run(cluster, label, name, env_server, env_agent, env_cli):
     try:
         cluster.db_path = os.path.join(cluster.dir, f"{label}.db")
         cluster.start_server(env=env_server)
-        cluster.create_study(study_file(name, budget=TRIALS, duration_s=30.0), env=env_cli)
+        # Each command line is a new participant with its own handshake: under a sanitizer build and a loaded
+        # machine it may take longer than the default 5 s.
+        cluster.cli("--timeout", "30", "study", "create", cluster.write_study(study_file(name, budget=TRIALS, duration_s=30.0)),
+                    env=env_cli)
         started = time.time()
         agent = cluster.start_sim(name, f"sim-{label}", env=env_agent)  # the sim identity's agents: sim-*
         cluster.wait_for(lambda: cluster.cli_json("study", "show", name, env=env_cli)["study"]["progress"]
@@ -39,7 +42,7 @@ def capture_run(cluster, label, name, env_server, env_agent, env_cli):
         trips = []
         for _ in range(5):
             asked = time.time()
-            cluster.cli("study", "list", env=env_cli)
+            cluster.cli("--timeout", "30", "study", "list", env=env_cli)
             trips.append(time.time() - asked)
         trace = cluster.query("SELECT z_m FROM traces LIMIT 1")[0][0]
         cluster.kill(cluster.server, signal.SIGTERM)
