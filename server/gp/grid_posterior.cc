@@ -10,8 +10,13 @@
 
 #include <Eigen/Cholesky>
 
+#include "server/gp/detail/stream_kernels.h"
+
 namespace gaitopt::gp {
 namespace {
+
+using detail::SubtractColumnsTimes;
+using detail::SubtractColumnsTimesTwo;
 
 bool PositiveFinite(double value) { return std::isfinite(value) && value > 0.0; }
 
@@ -29,53 +34,11 @@ Eigen::Index StreamBlockRows(Eigen::Index observations) {
   return std::max<Eigen::Index>(64, kBlockDoubles / std::max<Eigen::Index>(observations, 1)) / 8 * 8;
 }
 
-// out[i] -= sum_j column_j[i] * x[j] for i < rows, with column j at columns + j * stride: a block of V
-// times a vector, eight columns per sweep over out (which stays in L1) so that each element of V is
-// loaded once and eight streams run at once. About twice as fast as Eigen's gemv on this shape (many
-// rows, ~100 columns, SSE2), which is what sets the cost of Observe and VarianceGivenPending.
-void SubtractColumnsTimes(const double* columns, Eigen::Index stride, Eigen::Index rows, Eigen::Index count,
-                          const double* x, double* out) {
-  constexpr Eigen::Index kWidth = 8;
-  Eigen::Index j = 0;
-  for (; j + kWidth <= count; j += kWidth) {
-    const double* c = columns + j * stride;
-    const double x0 = x[j], x1 = x[j + 1], x2 = x[j + 2], x3 = x[j + 3];
-    const double x4 = x[j + 4], x5 = x[j + 5], x6 = x[j + 6], x7 = x[j + 7];
-    for (Eigen::Index i = 0; i < rows; ++i) {
-      out[i] -= c[i] * x0 + c[i + stride] * x1 + c[i + 2 * stride] * x2 + c[i + 3 * stride] * x3 +
-                c[i + 4 * stride] * x4 + c[i + 5 * stride] * x5 + c[i + 6 * stride] * x6 + c[i + 7 * stride] * x7;
-    }
-  }
-  for (; j < count; ++j) {
-    const double* c = columns + j * stride;
-    const double xj = x[j];
-    for (Eigen::Index i = 0; i < rows; ++i) out[i] -= c[i] * xj;
-  }
-}
-
-// SubtractColumnsTimes for two vectors at once, out_a -= block * x_a and out_b -= block * x_b: one load
-// of V serves both (the pending-arm pass of VarianceGivenPending).
-void SubtractColumnsTimesTwo(const double* columns, Eigen::Index stride, Eigen::Index rows, Eigen::Index count,
-                             const double* x_a, const double* x_b, double* out_a, double* out_b) {
-  constexpr Eigen::Index kWidth = 4;
-  Eigen::Index j = 0;
-  for (; j + kWidth <= count; j += kWidth) {
-    const double* c = columns + j * stride;
-    const double a0 = x_a[j], a1 = x_a[j + 1], a2 = x_a[j + 2], a3 = x_a[j + 3];
-    const double b0 = x_b[j], b1 = x_b[j + 1], b2 = x_b[j + 2], b3 = x_b[j + 3];
-    for (Eigen::Index i = 0; i < rows; ++i) {
-      const double c0 = c[i], c1 = c[i + stride], c2 = c[i + 2 * stride], c3 = c[i + 3 * stride];
-      out_a[i] -= c0 * a0 + c1 * a1 + c2 * a2 + c3 * a3;
-      out_b[i] -= c0 * b0 + c1 * b1 + c2 * b2 + c3 * b3;
-    }
-  }
-  for (; j < count; ++j) {
-    const double* c = columns + j * stride;
-    for (Eigen::Index i = 0; i < rows; ++i) {
-      out_a[i] -= c[i] * x_a[j];
-      out_b[i] -= c[i] * x_b[j];
-    }
-  }
+// Arms per block of the from-scratch rebuild: about 512 KiB of V, which stays in L2 through the n passes
+// of the forward substitution over it.
+Eigen::Index RebuildBlockRows(Eigen::Index observations) {
+  constexpr Eigen::Index kBlockDoubles = 65536;
+  return std::max<Eigen::Index>(64, kBlockDoubles / std::max<Eigen::Index>(observations, 1)) / 8 * 8;
 }
 
 }  // namespace
@@ -224,21 +187,24 @@ void GridPosterior::RecomputeFrom(const Eigen::MatrixXd& cholesky_lower) {
   EnsureCapacity(n);
   cholesky_.topLeftCorner(n, n) = cholesky_lower;
   const auto lower = cholesky_.topLeftCorner(n, n).triangularView<Eigen::Lower>();
-
-  // V^T = K(grid, X) L^-T: n kernel columns, then one blocked triangular solve from the right.
-  auto cross = cross_.leftCols(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const int arm = observations_[static_cast<std::size_t>(i)].arm;
-    MaternRowScaled(scaled_grid_, scaled_grid_.row(arm).transpose(), hyper_.signal_variance, cross.col(i));
-    if (basis_.cols() > 0) cross.col(i).noalias() += basis_ * basis_.row(arm).transpose();
-  }
-  lower.transpose().solveInPlace<Eigen::OnTheRight>(cross);
-
   whitened_.head(n) = ObservedResiduals();
   lower.solveInPlace(whitened_.head(n));
-  mean_ = prior_mean_ + cross * whitened_.head(n);
-  variance_ = (hyper_.signal_variance + basis_.rowwise().squaredNorm().array() -
-               cross.rowwise().squaredNorm().array()).matrix();
+  const Eigen::MatrixXd lower_t = cholesky_lower.transpose();  // row j of L contiguous
+
+  // V^T = K(grid, X) L^-T, block by block of arms: the block's n kernel columns, their forward
+  // substitution, and its mean and variance, all while the block sits in cache, so that no M x n
+  // temporary exists and V is written once.
+  const Eigen::Index block = RebuildBlockRows(n);
+  for (Eigen::Index begin = 0; begin < grid_.rows(); begin += block) {
+    const Eigen::Index count = std::min(block, grid_.rows() - begin);
+    auto cross = cross_.block(begin, 0, count, n);
+    for (Eigen::Index i = 0; i < n; ++i) KernelRowRange(begin, observations_[static_cast<std::size_t>(i)].arm, cross.col(i));
+    if (n > 0) detail::ForwardSubstituteColumns(cross.data(), cross_.rows(), count, n, lower_t.data());
+    mean_.segment(begin, count) = prior_mean_.segment(begin, count) + cross * whitened_.head(n);
+    variance_.segment(begin, count) =
+        (hyper_.signal_variance + basis_.middleRows(begin, count).rowwise().squaredNorm().array() -
+         cross.rowwise().squaredNorm().array()).matrix();
+  }
 }
 
 Eigen::VectorXd GridPosterior::stddev() const { return variance_.cwiseMax(0.0).cwiseSqrt(); }

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <utility>
 
+#include "server/gp/detail/stream_kernels.h"
+
 namespace gaitopt::gp {
 namespace {
 
@@ -74,6 +76,9 @@ Eigen::MatrixXd KernelMatrix(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
 void MaternRowScaledRange(const Eigen::MatrixXd& scaled_grid, Eigen::Index begin,
                           const Eigen::Ref<const Eigen::VectorXd>& x_scaled, double signal_variance,
                           Eigen::Ref<Eigen::VectorXd> out) {
+  if (detail::MaternRowFast(scaled_grid.data(), scaled_grid.rows(), scaled_grid.cols(), begin, out.size(),
+                            x_scaled.data(), signal_variance, out.data()))
+    return;
   // Blocks of arms small enough that the running sum of squares stays in L1 across the d passes.
   constexpr Eigen::Index kBlock = 512;
   const Eigen::Index dims = scaled_grid.cols();

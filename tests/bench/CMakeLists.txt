@@ -15,6 +15,7 @@ add_executable(gp_bench
   gp_bench.cc
 )
 target_link_libraries(gp_bench PRIVATE gaitopt_gp CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(gp_bench PRIVATE GAITOPT_GP_BENCH_SKLEARN="${CMAKE_CURRENT_SOURCE_DIR}/gp_bench_sklearn.py")
 
 # The statistics of a paired comparison (Wilcoxon signed-rank, medians, convergence trial).
 add_library(gaitopt_paired_stats STATIC

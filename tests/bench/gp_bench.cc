@@ -9,8 +9,14 @@
 //                makes one pass over V (the proposal's covariance column) whatever the pending count
 //   rebuild      GridPosterior::ObserveBatch of the one new trial, which recomputes L, V, mean and
 //                variance from scratch (O(n^2·M)), then VarianceGivenPending
+//   refit        rebuild after a MAP refit of the hyper-parameters (five starts, as ucl refits after every
+//                result): the path of ucl's default model, with the fit's and the rebuild's times apart
 //   predict      the textbook dense way: Predict over the whole grid for mean and variance, and again with
 //                the pending arms added for the pending variance (O(n^2·M) twice)
+// The anchor, in the same run: scikit-learn's GaussianProcessRegressor with the same kernel fixed, fitted on
+// the same n observations and predicting mean and sd at every arm with one BLAS thread
+// (gp_bench_sklearn.py, best of three), which is what a from-scratch posterior costs there; the ratios
+// printed are its time over each method's time per trial.
 // Each (configuration, method) runs in a child process of its own, so that its peak resident set
 // (ru_maxrss from wait4) is its own; the posterior's own matrices are reported as posterior_bytes.
 // The arm sequence is a fixed seeded one (the cost of a trial does not depend on which arm it is); the
@@ -25,7 +31,9 @@
 #include <cstdint>
 #include <cstdio>
 #include <functional>
+#include <fstream>
 #include <iostream>
+#include <map>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -58,7 +66,7 @@ struct Settings {
   int scratch_trials = 2;   // from-scratch trials timed, ending at n (each costs O(n^2·M))
   int pending = 2;          // trials still running at each proposal
   std::uint64_t seed = 1;
-  std::vector<std::string> methods = {"incremental", "rebuild", "predict"};
+  std::vector<std::string> methods = {"incremental", "rebuild", "refit", "predict"};
 };
 
 // Phi^-1(1 - 1/(K t)), K = sqrt(2 pi e), by bisection on erfc: the bench's own, so that it needs nothing
@@ -129,9 +137,29 @@ double MillisecondsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-// The timed trials of one method; returns the per-trial times in ms and sets *posterior_bytes.
+// A refit as the ucl optimiser makes one: MAP under the low-dimensional prior, from the current values and
+// the prior's mode plus four seeded draws.
+gaitopt::gp::FitOptions RefitOptions(const MaternHyper& current, int dims, std::uint64_t seed) {
+  gaitopt::gp::FitOptions options;
+  options.prior = gaitopt::gp::HyperPrior::LowDimensional(dims);
+  options.bounds.noise_variance_min = 1e-4;
+  options.starts_at = {current};
+  options.random_starts = 4;
+  options.seed = seed;
+  return options;
+}
+
+double Mean(const std::vector<double>& values) {
+  double sum = 0.0;
+  for (double value : values) sum += value;
+  return values.empty() ? 0.0 : sum / static_cast<double>(values.size());
+}
+
+// The timed trials of one method; returns the per-trial times in ms and sets *posterior_bytes. A refit
+// trial also records the times of its two parts in (*parts)["fit"] and (*parts)["rebuild"].
 std::vector<double> RunMethod(const std::string& method, const Config& config, const Settings& settings,
-                              std::size_t* posterior_bytes, int* last_proposal) {
+                              std::size_t* posterior_bytes, int* last_proposal,
+                              std::map<std::string, std::vector<double>>* parts) {
   const Eigen::MatrixXd grid = MakeGrid(config, settings.seed);
   // One more than the pending ones: the arm the last timed proposal hands out.
   const std::vector<Observation> trials =
@@ -139,6 +167,8 @@ std::vector<double> RunMethod(const std::string& method, const Config& config, c
   const MaternHyper hyper = BenchHyper(config.dims);
   const int timed = std::min(config.observations, method == "incremental" ? settings.timed_trials
                                                                            : settings.scratch_trials);
+  std::vector<double>& fit_times = (*parts)["fit"];
+  std::vector<double>& rebuild_times = (*parts)["rebuild"];
   const int first_timed = config.observations - timed;  // trials [first_timed, n) are timed
   std::vector<double> times;
 
@@ -174,6 +204,7 @@ std::vector<double> RunMethod(const std::string& method, const Config& config, c
     throw std::runtime_error("setup ObserveBatch failed");
   }
   const bool incremental = method == "incremental";
+  const bool refit = method == "refit";
   // As the ucl optimiser does: the arms in flight (and the one being told) keep their covariance columns.
   if (incremental && !posterior.CachePendingColumns(PendingAfter(trials, first_timed, settings.pending + 1)).ok())
     throw std::runtime_error("setup CachePendingColumns failed");
@@ -181,9 +212,21 @@ std::vector<double> RunMethod(const std::string& method, const Config& config, c
     const Observation& o = trials[static_cast<std::size_t>(t)];
     const std::vector<int> pending = PendingAfter(trials, t + 1, settings.pending);
     const Clock::time_point start = Clock::now();
-    const gaitopt::Status status =
+    gaitopt::Status status =
         method == "incremental" ? posterior.Observe(o.arm, o.y, o.noise_multiplier) : posterior.ObserveBatch({o});
     if (!status.ok()) throw std::runtime_error("observe failed: " + status.message());
+    if (refit) {
+      const Clock::time_point fit_start = Clock::now();
+      Result<MaternHyper> fitted = gaitopt::gp::FitHyperparameters(
+          posterior.ObservedInputs(), posterior.ObservedResiduals(), posterior.ObservedNoiseMultipliers(),
+          RefitOptions(posterior.hyper(), config.dims, settings.seed + static_cast<std::uint64_t>(t)));
+      if (!fitted.ok()) throw std::runtime_error("refit failed: " + fitted.message());
+      fit_times.push_back(MillisecondsSince(fit_start));
+      const Clock::time_point rebuild_start = Clock::now();
+      status = posterior.Rebuild(*fitted);
+      if (!status.ok()) throw std::runtime_error("rebuild failed: " + status.message());
+      rebuild_times.push_back(MillisecondsSince(rebuild_start));
+    }
     Result<Eigen::VectorXd> variance = posterior.VarianceGivenPending(pending);
     if (!variance.ok()) throw std::runtime_error("VarianceGivenPending failed: " + variance.message());
     *last_proposal = ArgmaxUcl(posterior.mean(), *variance, t + 1);
@@ -210,14 +253,16 @@ json RunInChild(const std::string& method, const Config& config, const Settings&
     try {
       std::size_t bytes = 0;
       int proposal = -1;
-      const std::vector<double> times = RunMethod(method, config, settings, &bytes, &proposal);
-      const double total = [&] { double s = 0; for (double v : times) s += v; return s; }();
+      std::map<std::string, std::vector<double>> parts;
+      const std::vector<double> times = RunMethod(method, config, settings, &bytes, &proposal, &parts);
       result = {{"trials_timed", times.size()},
-                {"ms_per_trial_mean", total / static_cast<double>(times.size())},
+                {"ms_per_trial_mean", Mean(times)},
                 {"ms_per_trial_min", *std::min_element(times.begin(), times.end())},
                 {"ms_per_trial_max", *std::max_element(times.begin(), times.end())},
                 {"posterior_bytes", bytes},
                 {"last_proposal", proposal}};
+      for (const auto& [part, part_times] : parts)
+        if (!part_times.empty()) result["ms_" + part + "_mean"] = Mean(part_times);
     } catch (const std::exception& error) {
       result = {{"error", error.what()}};
     }
@@ -245,6 +290,39 @@ json RunInChild(const std::string& method, const Config& config, const Settings&
   return result;
 }
 
+// Writes the configuration's grid and first n observations where gp_bench_sklearn.py reads them, runs it,
+// and returns its JSON (or {"error": ...}).
+json SklearnAnchor(const Config& config, const Settings& settings, const std::string& script) {
+  const Eigen::MatrixXd grid = MakeGrid(config, settings.seed);
+  const std::vector<Observation> trials = MakeTrials(grid, config.observations, settings.seed + 1);
+  const MaternHyper hyper = BenchHyper(config.dims);
+  const std::string prefix = "/tmp/gp_bench_sklearn." + std::to_string(getpid());
+  {
+    const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows = grid;
+    std::ofstream(prefix + ".grid", std::ios::binary)
+        .write(reinterpret_cast<const char*>(rows.data()), static_cast<std::streamsize>(rows.size() * sizeof(double)));
+    std::ofstream observed(prefix + ".obs", std::ios::binary);
+    for (const Observation& o : trials) {
+      for (Eigen::Index i = 0; i < grid.cols(); ++i) observed.write(reinterpret_cast<const char*>(&grid(o.arm, i)), sizeof(double));
+      observed.write(reinterpret_cast<const char*>(&o.y), sizeof(double));
+    }
+    std::vector<double> scales(hyper.length_scales.data(), hyper.length_scales.data() + hyper.length_scales.size());
+    std::ofstream(prefix + ".json") << json{{"d", config.dims}, {"M", config.arms}, {"n", config.observations},
+                                            {"length_scales", scales}, {"signal_variance", hyper.signal_variance},
+                                            {"noise_variance", hyper.noise_variance}}.dump();
+  }
+  std::string text;
+  if (FILE* pipe = ::popen(("/usr/bin/python3 " + script + " " + prefix).c_str(), "r")) {
+    char buffer[4096];
+    for (std::size_t r; (r = std::fread(buffer, 1, sizeof buffer, pipe)) > 0;) text.append(buffer, r);
+    ::pclose(pipe);
+  }
+  for (const char* suffix : {".grid", ".obs", ".json"}) std::remove((prefix + suffix).c_str());
+  json result = json::parse(text, nullptr, false);
+  if (result.is_discarded() || !result.contains("fit_predict_s")) return {{"error", "gp_bench_sklearn.py gave no result"}};
+  return result;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -259,14 +337,32 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--pending", settings.pending, "trials still running at each proposal")->check(CLI::NonNegativeNumber);
   app.add_option("--seed", settings.seed, "seed of the grid and the trial sequence");
-  app.add_option("--methods", settings.methods, "subset of: incremental rebuild predict")
-      ->check(CLI::IsMember({"incremental", "rebuild", "predict"}));
+  app.add_option("--methods", settings.methods, "subset of: incremental rebuild refit predict")
+      ->check(CLI::IsMember({"incremental", "rebuild", "refit", "predict"}));
+  std::string sklearn_script = GAITOPT_GP_BENCH_SKLEARN;
+  bool no_sklearn = false;
+  app.add_option("--sklearn-script", sklearn_script, "the scikit-learn anchor script")->check(CLI::ExistingFile);
+  app.add_flag("--no-sklearn", no_sklearn, "skip the scikit-learn anchor");
   app.add_flag("--quick", quick, "small configurations only (a smoke run of a few seconds)");
+  std::vector<std::string> only;
+  app.add_option("--config", only, "run only these configurations, each d,M,n (e.g. 5,100000,100)");
   CLI11_PARSE(app, argc, argv);
 
   Eigen::setNbThreads(1);
   std::vector<Config> configs = {{3, 8000, 20}, {3, 8000, 100}, {5, 100000, 100}, {5, 100000, 500}};
   if (quick) configs = {{3, 1000, 20}, {5, 3125, 50}};
+  if (!only.empty()) {
+    configs.clear();
+    for (const std::string& text : only) {
+      Config config;
+      if (std::sscanf(text.c_str(), "%d,%d,%d", &config.dims, &config.arms, &config.observations) != 3 ||
+          config.dims < 1 || config.arms < 1 || config.observations < 1) {
+        std::cerr << "gp_bench: --config wants d,M,n with each at least 1, got '" << text << "'\n";
+        return 2;
+      }
+      configs.push_back(config);
+    }
+  }
 
   struct rusage self {};
   getrusage(RUSAGE_SELF, &self);
@@ -287,23 +383,53 @@ int main(int argc, char** argv) {
       entry["speedup_over_rebuild"] = entry["rebuild"]["ms_per_trial_mean"].get<double>() /
                                       entry["incremental"]["ms_per_trial_mean"].get<double>();
     }
-    // Every method saw the same data, so every method must propose the same arm after the last trial.
+    if (!no_sklearn) {
+      entry["sklearn"] = SklearnAnchor(config, settings, sklearn_script);
+      std::cerr << "d=" << config.dims << " M=" << config.arms << " n=" << config.observations
+                << " sklearn: " << entry["sklearn"].dump() << "\n";
+      if (entry["sklearn"].contains("fit_predict_s")) {
+        const double sklearn_ms = 1e3 * entry["sklearn"]["fit_predict_s"].get<double>();
+        for (const std::string& method : settings.methods)
+          if (entry[method].contains("ms_per_trial_mean"))
+            entry[method]["sklearn_over_this"] = sklearn_ms / entry[method]["ms_per_trial_mean"].get<double>();
+      }
+    }
+    // Every method with fixed hyper-parameters saw the same data, so each must propose the same arm after
+    // the last trial (a refit changes them, and so may its proposal).
     std::vector<int> proposals;
+    std::size_t fixed_methods = 0;
     for (const std::string& method : settings.methods) {
+      if (method == "refit") continue;
+      ++fixed_methods;
       if (entry[method].contains("last_proposal")) proposals.push_back(entry[method]["last_proposal"].get<int>());
     }
-    entry["proposals_agree"] = proposals.size() == settings.methods.size() &&
+    entry["proposals_agree"] = proposals.size() == fixed_methods &&
                                std::adjacent_find(proposals.begin(), proposals.end(), std::not_equal_to<>()) ==
                                    proposals.end();
     report["configurations"].push_back(entry);
   }
+  // The targets at d = 5, M = 100 000, n = 100: a UCL step (update and propose) in at most 2 ms and
+  // 300 times faster than scikit-learn's from-scratch posterior, a from-scratch rebuild in at most 100 ms.
   for (const json& entry : report["configurations"]) {
-    if (entry["d"] == 5 && entry["M"] == 100000 && entry["n"] == 100 && entry.contains("incremental") &&
-        entry["incremental"].contains("ms_per_trial_mean")) {
+    if (entry["d"] != 5 || entry["M"] != 100000 || entry["n"] != 100) continue;
+    json target = {{"d", 5}, {"M", 100000}, {"n", 100}};
+    if (entry.contains("incremental") && entry["incremental"].contains("ms_per_trial_mean")) {
       const double ms = entry["incremental"]["ms_per_trial_mean"].get<double>();
-      report["target"] = {{"d", 5}, {"M", 100000}, {"n", 100}, {"ms_per_trial_limit", 10.0},
-                          {"ms_per_trial", ms}, {"met", ms <= 10.0}};
+      target["step_ms"] = ms;
+      target["step_ms_limit"] = 2.0;
+      target["step_met"] = ms <= 2.0;
+      if (entry["incremental"].contains("sklearn_over_this")) {
+        target["step_sklearn_ratio"] = entry["incremental"]["sklearn_over_this"];
+        target["step_sklearn_ratio_met"] = entry["incremental"]["sklearn_over_this"].get<double>() >= 300.0;
+      }
     }
+    if (entry.contains("refit") && entry["refit"].contains("ms_rebuild_mean")) {
+      const double ms = entry["refit"]["ms_rebuild_mean"].get<double>();
+      target["rebuild_ms"] = ms;
+      target["rebuild_ms_limit"] = 100.0;
+      target["rebuild_met"] = ms <= 100.0;
+    }
+    report["target"] = target;
   }
   std::cout << report.dump(1) << "\n";
   return 0;

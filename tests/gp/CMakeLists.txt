@@ -4,3 +4,7 @@ gaitopt_cc_test(NAME gp_test
 # The golden data is what its committed scikit-learn and numpy scripts make.
 gaitopt_golden_check(NAME gp_reproducible SCRIPT tests/golden/make_gp_golden.py)
 gaitopt_golden_check(NAME affine_reproducible SCRIPT tests/golden/make_affine_golden.py)
+# The same tests on the x86-64 baseline kernels, which a CPU without AVX2 and FMA runs
+# (server/gp/detail/stream_kernels.h).
+add_test(NAME gp_test.baseline_simd COMMAND gp_test)
+set_tests_properties(gp_test.baseline_simd PROPERTIES ENVIRONMENT GAITOPT_SIMD=baseline)
