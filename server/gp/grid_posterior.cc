@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <functional>
+#include <iterator>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <utility>
@@ -105,6 +108,11 @@ void GridPosterior::EnsureCapacity(Eigen::Index observations) {
 Status GridPosterior::Observe(int arm, double y, double noise_multiplier) {
   const Observation observation{arm, y, noise_multiplier};
   if (Status status = CheckObservation(observation); !status.ok()) return status;
+  if (deferred_limit_ > 0) {
+    if (observation_count() - synchronised_ >= deferred_limit_) Synchronise();
+    return ObserveDeferred(observation);
+  }
+  Synchronise();  // rows deferred before deferral was turned off
   const Eigen::Index n = static_cast<Eigen::Index>(observations_.size());
 
   // Bordered Cholesky: the new row of L is l = L^-1 k(X, x_arm), which is column `arm` of V already.
@@ -147,6 +155,8 @@ Status GridPosterior::Observe(int arm, double y, double noise_multiplier) {
   cholesky_(n, n) = pivot;
   whitened_(n) = whitened;
   observations_.push_back(observation);
+  synchronised_ = observation_count();
+  ForgetFreshArms();  // their mean and variance predate this observation
   return Status::Ok();
 }
 
@@ -183,6 +193,8 @@ Status GridPosterior::Rebuild(const MaternHyper& hyper) {
 
 void GridPosterior::RecomputeFrom(const Eigen::MatrixXd& cholesky_lower) {
   column_cache_.clear();
+  ForgetFreshArms();
+  synchronised_ = observation_count();
   const Eigen::Index n = static_cast<Eigen::Index>(observations_.size());
   EnsureCapacity(n);
   cholesky_.topLeftCorner(n, n) = cholesky_lower;
@@ -211,6 +223,7 @@ Eigen::VectorXd GridPosterior::stddev() const { return variance_.cwiseMax(0.0).c
 
 Result<Eigen::VectorXd> GridPosterior::VarianceGivenPending(const std::vector<int>& pending_arms,
                                                             double noise_multiplier) const {
+  if (!synchronised()) return Status::InvalidArgument("the posterior has deferred rows; Synchronise first");
   for (int arm : pending_arms) {
     if (Status status = CheckObservation({arm, 0.0, noise_multiplier}); !status.ok()) return status;
   }
@@ -316,6 +329,10 @@ Status GridPosterior::CachePendingColumns(const std::vector<int>& arms) {
   for (int arm : arms) {
     if (Status status = CheckObservation({arm, 0.0, 1.0}); !status.ok()) return status;
   }
+  if (deferred_limit_ > 0) {  // a cached column would need every deferred row
+    column_cache_.clear();
+    return Status::Ok();
+  }
   std::vector<std::pair<int, Eigen::VectorXd>> kept;
   std::vector<int> missing;
   for (int arm : arms) {
@@ -373,8 +390,211 @@ std::size_t GridPosterior::MemoryBytes() const {
   const auto doubles = grid_.size() + scaled_grid_.size() + prior_mean_.size() + basis_.size() + cholesky_.size() +
                        whitened_.size() + cross_.size() + mean_.size() + variance_.size() +
                        hyper_.length_scales.size();
-  const auto cached = static_cast<Eigen::Index>(column_cache_.size()) * grid_.rows();
+  auto cached = static_cast<Eigen::Index>(column_cache_.size()) * grid_.rows();
+  for (const FreshArm& fresh : fresh_arms_) cached += static_cast<Eigen::Index>(fresh.rows.capacity());
+  cached += static_cast<Eigen::Index>(fresh_index_.capacity() / 2);
   return static_cast<std::size_t>(doubles + cached) * sizeof(double) + observations_.capacity() * sizeof(Observation);
+}
+
+// --- Deferred rows and lazy UCL ----------------------------------------------------------------------
+
+void GridPosterior::SetDeferredRows(int rows) {
+  deferred_limit_ = std::max(0, rows);
+  if (deferred_limit_ > 0) column_cache_.clear();
+}
+
+double GridPosterior::KernelValue(int a, int b) const {
+  const double s2 = (scaled_grid_.row(a) - scaled_grid_.row(b)).squaredNorm();
+  double value = Matern52FromScaledSquare(s2, hyper_.signal_variance);
+  if (basis_.cols() > 0) value += basis_.row(a).dot(basis_.row(b));
+  return value;
+}
+
+GridPosterior::FreshArm& GridPosterior::BringUpToDate(int arm) {
+  if (fresh_index_.empty()) fresh_index_.assign(static_cast<std::size_t>(arms()), -1);
+  int& position = fresh_index_[static_cast<std::size_t>(arm)];
+  if (position < 0) {
+    position = static_cast<int>(fresh_arms_.size());
+    fresh_arms_.push_back({arm, synchronised_, {}, mean_(arm), variance_(arm)});
+  }
+  FreshArm& fresh = fresh_arms_[static_cast<std::size_t>(position)];
+  // Forward substitution of the arm's kernel column through the rows it lacks: V(j, arm) =
+  // (k(x_j, arm) - L(j, :j) V(:j, arm)) / L(j, j).
+  for (int j = fresh.through; j < observation_count(); ++j) {
+    double value = KernelValue(observations_[static_cast<std::size_t>(j)].arm, arm);
+    for (int k = 0; k < synchronised_; ++k) value -= cholesky_(j, k) * cross_(arm, k);
+    for (int k = synchronised_; k < j; ++k) value -= cholesky_(j, k) * fresh.rows[static_cast<std::size_t>(k - synchronised_)];
+    value /= cholesky_(j, j);
+    fresh.rows.push_back(value);
+    fresh.mean += whitened_(j) * value;
+    fresh.variance -= value * value;
+  }
+  fresh.through = observation_count();
+  return fresh;
+}
+
+Eigen::VectorXd GridPosterior::ColumnOfV(int arm, const FreshArm& fresh) const {
+  Eigen::VectorXd column(observation_count());
+  for (int k = 0; k < synchronised_; ++k) column(k) = cross_(arm, k);
+  for (int k = synchronised_; k < observation_count(); ++k) column(k) = fresh.rows[static_cast<std::size_t>(k - synchronised_)];
+  return column;
+}
+
+Status GridPosterior::ObserveDeferred(const Observation& observation) {
+  const Eigen::Index n = observation_count();
+  const Eigen::VectorXd border = ColumnOfV(observation.arm, BringUpToDate(observation.arm));
+  const double pivot_squared =
+      PriorVariance(observation.arm) + hyper_.noise_variance * observation.noise_multiplier - border.squaredNorm();
+  if (!PositiveFinite(pivot_squared)) return PivotError(observation.arm, pivot_squared);
+  const double pivot = std::sqrt(pivot_squared);
+  EnsureCapacity(n + 1);
+  cholesky_.row(n).head(n) = border.transpose();
+  cholesky_.col(n).head(n).setZero();
+  cholesky_(n, n) = pivot;
+  whitened_(n) = (observation.y - prior_mean_(observation.arm) - border.dot(whitened_.head(n))) / pivot;
+  observations_.push_back(observation);
+  return Status::Ok();
+}
+
+void GridPosterior::Synchronise() {
+  const Eigen::Index n = observation_count();
+  const Eigen::Index first = synchronised_;
+  if (first >= n) return;
+  std::vector<Eigen::VectorXd> lower_rows;  // L(j, :j), contiguous
+  for (Eigen::Index j = first; j < n; ++j) lower_rows.emplace_back(cholesky_.row(j).head(j).transpose());
+  // Every deferred row for a block of arms while the block sits in cache: one pass over V for all of them.
+  const Eigen::Index block = StreamBlockRows(n);
+  for (Eigen::Index begin = 0; begin < grid_.rows(); begin += block) {
+    const Eigen::Index count = std::min(block, grid_.rows() - begin);
+    for (Eigen::Index j = first; j < n; ++j) {
+      auto segment = cross_.col(j).segment(begin, count);
+      KernelRowRange(begin, observations_[static_cast<std::size_t>(j)].arm, segment);
+      SubtractColumnsTimes(cross_.data() + begin, cross_.rows(), count, j, lower_rows[static_cast<std::size_t>(j - first)].data(),
+                           segment.data());
+      segment /= cholesky_(j, j);
+      mean_.segment(begin, count) += whitened_(j) * segment;
+      variance_.segment(begin, count) -= segment.cwiseAbs2();
+    }
+  }
+  synchronised_ = static_cast<int>(n);
+  ForgetFreshArms();
+}
+
+void GridPosterior::ForgetFreshArms() {
+  for (const FreshArm& fresh : fresh_arms_) fresh_index_[static_cast<std::size_t>(fresh.arm)] = -1;
+  fresh_arms_.clear();
+}
+
+Result<GridPosterior::Leaders> GridPosterior::UclLeaders(double quantile, const std::vector<int>& pending_arms,
+                                                         const std::vector<bool>& eligible,
+                                                         double relative_tolerance) {
+  if (!std::isfinite(quantile)) return Status::InvalidArgument("the UCL quantile is not finite");
+  if (eligible.size() != static_cast<std::size_t>(arms()) || std::find(eligible.begin(), eligible.end(), true) == eligible.end())
+    return Status::InvalidArgument("eligible must flag at least one of the " + std::to_string(arms()) + " arms");
+  for (int arm : pending_arms)
+    if (Status status = CheckObservation({arm, 0.0, 1.0}); !status.ok()) return status;
+  const int n = observation_count();
+
+  // The pending block: Cov(P, P) + noise, its Cholesky factor, and V's columns at the pending arms.
+  std::vector<Eigen::VectorXd> pending_columns;
+  Eigen::LLT<Eigen::MatrixXd> pending_factor;
+  bool with_pending = !pending_arms.empty();
+  if (with_pending) {
+    const auto p = static_cast<Eigen::Index>(pending_arms.size());
+    for (int arm : pending_arms) pending_columns.push_back(ColumnOfV(arm, BringUpToDate(arm)));
+    Eigen::MatrixXd covariance(p, p);
+    for (Eigen::Index a = 0; a < p; ++a)
+      for (Eigen::Index b = 0; b <= a; ++b)
+        covariance(a, b) = covariance(b, a) =
+            KernelValue(pending_arms[static_cast<std::size_t>(a)], pending_arms[static_cast<std::size_t>(b)]) -
+            pending_columns[static_cast<std::size_t>(a)].dot(pending_columns[static_cast<std::size_t>(b)]);
+    covariance.diagonal().array() += hyper_.noise_variance;
+    pending_factor.compute(covariance);
+    with_pending = pending_factor.info() == Eigen::Success && pending_factor.matrixLLT().diagonal().minCoeff() > 0.0;
+  }
+  // The exact index of one arm, brought up to date.
+  const auto exact = [&](int arm) {
+    FreshArm& fresh = BringUpToDate(arm);
+    double variance = fresh.variance;
+    if (with_pending) {
+      const Eigen::VectorXd column = ColumnOfV(arm, fresh);
+      Eigen::VectorXd cross(static_cast<Eigen::Index>(pending_arms.size()));
+      for (std::size_t j = 0; j < pending_arms.size(); ++j)
+        cross(static_cast<Eigen::Index>(j)) = KernelValue(arm, pending_arms[j]) - column.dot(pending_columns[j]);
+      pending_factor.matrixL().solveInPlace(cross);
+      variance -= cross.squaredNorm();
+    }
+    return fresh.mean + quantile * std::sqrt(std::max(variance, 0.0));
+  };
+
+  // The bound of every arm from its synchronised state.
+  const double deferred_squares = whitened_.segment(synchronised_, n - synchronised_).squaredNorm();
+  const double spread = std::sqrt(deferred_squares + quantile * quantile);
+  const auto bound = [&](Eigen::Index arm) { return mean_(arm) + std::sqrt(std::max(variance_(arm), 0.0)) * spread; };
+
+  Leaders leaders;
+  std::vector<std::pair<int, double>> evaluated;  // (arm, exact Q)
+  const auto threshold = [&](double best) { return best - relative_tolerance * std::max(1.0, std::abs(best)); };
+  // The few arms of the largest bounds first, to set a best value to prune against.
+  constexpr std::size_t kFirst = 16;
+  std::vector<std::pair<double, int>> top;  // a min-heap of (bound, arm)
+  for (Eigen::Index arm = 0; arm < arms(); ++arm) {
+    if (!eligible[static_cast<std::size_t>(arm)]) continue;
+    const double b = bound(arm);
+    if (top.size() < kFirst) {
+      top.emplace_back(b, static_cast<int>(arm));
+      std::push_heap(top.begin(), top.end(), std::greater<>());
+    } else if (b > top.front().first) {
+      std::pop_heap(top.begin(), top.end(), std::greater<>());
+      top.back() = {b, static_cast<int>(arm)};
+      std::push_heap(top.begin(), top.end(), std::greater<>());
+    }
+  }
+  double best = -std::numeric_limits<double>::infinity();
+  std::vector<bool> done(static_cast<std::size_t>(arms()), false);
+  for (const auto& [b, arm] : top) {
+    evaluated.emplace_back(arm, exact(arm));
+    done[static_cast<std::size_t>(arm)] = true;
+    best = std::max(best, evaluated.back().second);
+  }
+  std::vector<int> contenders;
+  const double cut = threshold(best);
+  for (Eigen::Index arm = 0; arm < arms(); ++arm)
+    if (eligible[static_cast<std::size_t>(arm)] && !done[static_cast<std::size_t>(arm)] && bound(arm) >= cut)
+      contenders.push_back(static_cast<int>(arm));
+
+  if (contenders.size() > static_cast<std::size_t>(kLeaderCandidateLimit)) {
+    // Too loose to prune: every arm, the eager way.
+    Synchronise();
+    evaluated.clear();
+    Eigen::VectorXd variance = variance_;
+    if (with_pending) {
+      Result<Eigen::VectorXd> given = VarianceGivenPending(pending_arms);
+      if (given.ok()) variance = std::move(given).value();
+    }
+    best = -std::numeric_limits<double>::infinity();
+    for (Eigen::Index arm = 0; arm < arms(); ++arm) {
+      if (!eligible[static_cast<std::size_t>(arm)]) continue;
+      evaluated.emplace_back(static_cast<int>(arm), mean_(arm) + quantile * std::sqrt(std::max(variance(arm), 0.0)));
+      best = std::max(best, evaluated.back().second);
+    }
+    leaders.exhaustive = true;
+  } else {
+    for (int arm : contenders) {
+      if (bound(arm) < threshold(best)) continue;  // pruned by a better value found meanwhile
+      evaluated.emplace_back(arm, exact(arm));
+      best = std::max(best, evaluated.back().second);
+    }
+  }
+  leaders.evaluated = static_cast<int>(evaluated.size());
+  std::sort(evaluated.begin(), evaluated.end());
+  const double final_cut = threshold(best);
+  for (const auto& [arm, q] : evaluated) {
+    if (q < final_cut) continue;
+    leaders.arms.push_back(arm);
+    leaders.index.push_back(q);
+  }
+  return leaders;
 }
 
 }  // namespace gaitopt::gp

@@ -100,6 +100,41 @@ class GridPosterior {
   Status CachePendingColumns(const std::vector<int>& arms);
   std::size_t cached_columns() const { return column_cache_.size(); }
 
+  // Deferred rows (lazy UCL). With SetDeferredRows(k), k > 0, Observe appends the observation to L and w
+  // but computes its row of V only for the arm observed, leaving up to k rows to compute for the other arms
+  // in one pass later (Synchronise, or the k+1-th deferred Observe): mean(), variance() and the cached
+  // columns then hold the posterior as of synchronised_observations() observations, not all of them.
+  // UclLeaders needs no synchronised state: it brings only the arms that can still win up to date.
+  // VarianceGivenPending and CachePendingColumns synchronise first (CachePendingColumns keeps nothing while
+  // rows are deferred). k = 0 (the default) is the eager posterior. Results agree with the eager ones to
+  // rounding and are a deterministic function of the call sequence.
+  void SetDeferredRows(int rows);
+  // Computes every deferred row of V for every arm, updating mean and variance: one pass over V for all
+  // of them (O(n·M·deferred)).
+  void Synchronise();
+  int synchronised_observations() const { return synchronised_; }
+  bool synchronised() const { return synchronised_ == observation_count(); }
+
+  // The arms whose Q = mean + quantile * sd given `pending_arms` (as VarianceGivenPending) is within
+  // relative_tolerance * max(1, |max Q|) of the largest among `eligible` arms (M flags; at least one set),
+  // in ascending order with their Q: the argmax of the UCL index and its ties, exactly as the full index
+  // would give them (to rounding). Branch and bound: with the hyper-parameters fixed, Q at an arm last
+  // brought up to date m observations ago is at most mean + sd * sqrt(|w_m..n|^2 + quantile^2) (Cauchy-
+  // Schwarz on the deferred rows; pending arms only lower sd), so only arms whose bound reaches the best
+  // value found are brought up to date, each in O(n * deferred). When more than kLeaderCandidateLimit arms
+  // remain in contention (a bound too loose to prune, e.g. no data), it synchronises and ranks every arm.
+  // A pending set whose covariance is not positive definite is left out, as UclOptimizer does. Fails when
+  // quantile is not finite, an arm is off the grid, or `eligible` has the wrong size or no arm set.
+  struct Leaders {
+    std::vector<int> arms;
+    std::vector<double> index;
+    int evaluated = 0;       // arms brought up to date and evaluated exactly
+    bool exhaustive = false; // every arm was ranked (the bound did not prune enough)
+  };
+  static constexpr int kLeaderCandidateLimit = 512;
+  Result<Leaders> UclLeaders(double quantile, const std::vector<int>& pending_arms, const std::vector<bool>& eligible,
+                             double relative_tolerance);
+
   // log p(y - prior(X) | X, hyper) of the observations so far (0 with none), from the stored L and w.
   double LogMarginalLikelihood() const;
 
@@ -160,6 +195,27 @@ class GridPosterior {
   Eigen::VectorXd mean_;         // M
   Eigen::VectorXd variance_;     // M
   std::vector<std::pair<int, Eigen::VectorXd>> column_cache_;  // (arm, its covariance column), CachePendingColumns
+
+  // Deferred rows. V's rows [synchronised_, n) exist only for the arms in fresh_arms_, which hold them (and
+  // their mean and variance) up to `through` observations.
+  struct FreshArm {
+    int arm = 0;
+    int through = 0;            // rows [synchronised_, through) are in `rows`
+    std::vector<double> rows;   // V(synchronised_ + k, arm)
+    double mean = 0.0, variance = 0.0;  // as of `through` observations
+  };
+  // Observe without the pass over V (SetDeferredRows).
+  Status ObserveDeferred(const Observation& observation);
+  // The arm brought up to date through every observation: its rows of V computed from the stored ones.
+  FreshArm& BringUpToDate(int arm);
+  // V(j, arm) for j < n, from the stored rows or the arm's fresh ones (BringUpToDate first).
+  Eigen::VectorXd ColumnOfV(int arm, const FreshArm& fresh) const;
+  double KernelValue(int a, int b) const;
+  void ForgetFreshArms();
+  int deferred_limit_ = 0;
+  int synchronised_ = 0;        // rows of V computed for every arm
+  std::vector<FreshArm> fresh_arms_;
+  std::vector<int> fresh_index_;  // arm -> its position in fresh_arms_, or -1 (sized M on first use)
 };
 
 }  // namespace gaitopt::gp

@@ -7,6 +7,9 @@
 //   incremental  what the server's ucl optimiser does: GridPosterior::Observe (O(n·M)), VarianceGivenPending,
 //                and CachePendingColumns for the arms in flight plus the new proposal, so that a trial
 //                makes one pass over V (the proposal's covariance column) whatever the pending count
+//   lazy         the same update deferred (GridPosterior::SetDeferredRows) and the argmax by branch and bound
+//                (UclLeaders), which brings only the arms that can still win up to date; a pass over V
+//                computes the deferred rows every kLazyDeferredRows trials
 //   rebuild      GridPosterior::ObserveBatch of the one new trial, which recomputes L, V, mean and
 //                variance from scratch (O(n^2·M)), then VarianceGivenPending
 //   refit        rebuild after a MAP refit of the hyper-parameters (five starts, as ucl refits after every
@@ -62,11 +65,11 @@ struct Config {
 };
 
 struct Settings {
-  int timed_trials = 10;    // incremental trials timed, ending at n
+  int timed_trials = 32;    // incremental and lazy trials timed, ending at n (two of lazy's passes over V)
   int scratch_trials = 2;   // from-scratch trials timed, ending at n (each costs O(n^2·M))
   int pending = 2;          // trials still running at each proposal
   std::uint64_t seed = 1;
-  std::vector<std::string> methods = {"incremental", "rebuild", "refit", "predict"};
+  std::vector<std::string> methods = {"incremental", "lazy", "rebuild", "refit", "predict"};
 };
 
 // Phi^-1(1 - 1/(K t)), K = sqrt(2 pi e), by bisection on erfc: the bench's own, so that it needs nothing
@@ -110,6 +113,10 @@ std::vector<Observation> MakeTrials(const Eigen::MatrixXd& grid, int count, std:
   }
   return trials;
 }
+
+// Rows of V the lazy method leaves deferred before a pass over V computes them all (GridPosterior::
+// SetDeferredRows).
+constexpr int kLazyDeferredRows = 16;
 
 MaternHyper BenchHyper(int dims) {
   MaternHyper hyper;
@@ -165,8 +172,8 @@ std::vector<double> RunMethod(const std::string& method, const Config& config, c
   const std::vector<Observation> trials =
       MakeTrials(grid, config.observations + settings.pending + 1, settings.seed + 1);
   const MaternHyper hyper = BenchHyper(config.dims);
-  const int timed = std::min(config.observations, method == "incremental" ? settings.timed_trials
-                                                                           : settings.scratch_trials);
+  const bool streaming = method == "incremental" || method == "lazy";
+  const int timed = std::min(config.observations, streaming ? settings.timed_trials : settings.scratch_trials);
   std::vector<double>& fit_times = (*parts)["fit"];
   std::vector<double>& rebuild_times = (*parts)["rebuild"];
   const int first_timed = config.observations - timed;  // trials [first_timed, n) are timed
@@ -205,6 +212,8 @@ std::vector<double> RunMethod(const std::string& method, const Config& config, c
   }
   const bool incremental = method == "incremental";
   const bool refit = method == "refit";
+  const bool lazy = method == "lazy";
+  if (lazy) posterior.SetDeferredRows(kLazyDeferredRows);
   // As the ucl optimiser does: the arms in flight (and the one being told) keep their covariance columns.
   if (incremental && !posterior.CachePendingColumns(PendingAfter(trials, first_timed, settings.pending + 1)).ok())
     throw std::runtime_error("setup CachePendingColumns failed");
@@ -212,6 +221,18 @@ std::vector<double> RunMethod(const std::string& method, const Config& config, c
     const Observation& o = trials[static_cast<std::size_t>(t)];
     const std::vector<int> pending = PendingAfter(trials, t + 1, settings.pending);
     const Clock::time_point start = Clock::now();
+    if (lazy) {
+      if (!posterior.Observe(o.arm, o.y, o.noise_multiplier).ok()) throw std::runtime_error("observe failed");
+      const std::vector<bool> eligible(static_cast<std::size_t>(config.arms), true);  // as ArgmaxUcl
+      Result<GridPosterior::Leaders> leaders = posterior.UclLeaders(UclQuantile(t + 1), pending, eligible, 1e-12);
+      if (!leaders.ok()) throw std::runtime_error("UclLeaders failed: " + leaders.message());
+      // As ArgmaxUcl: the largest value, the lowest arm among equal ones.
+      const auto best = std::max_element(leaders->index.begin(), leaders->index.end());
+      *last_proposal = leaders->arms[static_cast<std::size_t>(best - leaders->index.begin())];
+      times.push_back(MillisecondsSince(start));
+      (*parts)["evaluated"].push_back(leaders->evaluated);
+      continue;
+    }
     gaitopt::Status status =
         method == "incremental" ? posterior.Observe(o.arm, o.y, o.noise_multiplier) : posterior.ObserveBatch({o});
     if (!status.ok()) throw std::runtime_error("observe failed: " + status.message());
@@ -262,7 +283,7 @@ json RunInChild(const std::string& method, const Config& config, const Settings&
                 {"posterior_bytes", bytes},
                 {"last_proposal", proposal}};
       for (const auto& [part, part_times] : parts)
-        if (!part_times.empty()) result["ms_" + part + "_mean"] = Mean(part_times);
+        if (!part_times.empty()) result[(part == "evaluated" ? "arms_" : "ms_") + part + "_mean"] = Mean(part_times);
     } catch (const std::exception& error) {
       result = {{"error", error.what()}};
     }
@@ -337,8 +358,8 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--pending", settings.pending, "trials still running at each proposal")->check(CLI::NonNegativeNumber);
   app.add_option("--seed", settings.seed, "seed of the grid and the trial sequence");
-  app.add_option("--methods", settings.methods, "subset of: incremental rebuild refit predict")
-      ->check(CLI::IsMember({"incremental", "rebuild", "refit", "predict"}));
+  app.add_option("--methods", settings.methods, "subset of: incremental lazy rebuild refit predict")
+      ->check(CLI::IsMember({"incremental", "lazy", "rebuild", "refit", "predict"}));
   std::string sklearn_script = GAITOPT_GP_BENCH_SKLEARN;
   bool no_sklearn = false;
   app.add_option("--sklearn-script", sklearn_script, "the scikit-learn anchor script")->check(CLI::ExistingFile);
@@ -413,14 +434,16 @@ int main(int argc, char** argv) {
   for (const json& entry : report["configurations"]) {
     if (entry["d"] != 5 || entry["M"] != 100000 || entry["n"] != 100) continue;
     json target = {{"d", 5}, {"M", 100000}, {"n", 100}};
-    if (entry.contains("incremental") && entry["incremental"].contains("ms_per_trial_mean")) {
-      const double ms = entry["incremental"]["ms_per_trial_mean"].get<double>();
+    const std::string step = entry.contains("lazy") ? "lazy" : "incremental";  // the server's UCL step
+    if (entry.contains(step) && entry[step].contains("ms_per_trial_mean")) {
+      const double ms = entry[step]["ms_per_trial_mean"].get<double>();
+      target["step_method"] = step;
       target["step_ms"] = ms;
       target["step_ms_limit"] = 2.0;
       target["step_met"] = ms <= 2.0;
-      if (entry["incremental"].contains("sklearn_over_this")) {
-        target["step_sklearn_ratio"] = entry["incremental"]["sklearn_over_this"];
-        target["step_sklearn_ratio_met"] = entry["incremental"]["sklearn_over_this"].get<double>() >= 300.0;
+      if (entry[step].contains("sklearn_over_this")) {
+        target["step_sklearn_ratio"] = entry[step]["sklearn_over_this"];
+        target["step_sklearn_ratio_met"] = entry[step]["sklearn_over_this"].get<double>() >= 300.0;
       }
     }
     if (entry.contains("refit") && entry["refit"].contains("ms_rebuild_mean")) {

@@ -1,5 +1,6 @@
 gaitopt_cc_test(NAME gp_test
-  SRCS affine_golden_test.cc fit_test.cc golden_test.cc grid_posterior_test.cc likelihood_test.cc matern_test.cc
+  SRCS affine_golden_test.cc fit_test.cc golden_test.cc grid_posterior_test.cc lazy_ucl_test.cc likelihood_test.cc
+       matern_test.cc
   DEPS gaitopt_gp nlohmann_json::nlohmann_json Eigen3::Eigen)
 # The golden data is what its committed scikit-learn and numpy scripts make.
 gaitopt_golden_check(NAME gp_reproducible SCRIPT tests/golden/make_gp_golden.py)
