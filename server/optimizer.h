@@ -5,6 +5,7 @@
 // recorded trials in their ask/tell order. Points are in the study's space order, in natural units.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -21,6 +22,20 @@ struct ModelSnapshot {
   int observation_count = 0;
   std::string hyperparameters_json;  // the model's parameters (README "gaitopt posterior")
   std::string data;                  // its state over the search space, optimiser-defined bytes
+};
+
+// A model update computed off the server's loop (a hyper-parameter refit and the posterior rebuilt under
+// it): optimiser-defined, made by a ModelJob's work and handed back to the optimiser that made the job.
+struct ModelUpdate {
+  virtual ~ModelUpdate() = default;
+};
+
+// Work an optimiser wants done off the loop. `version` is the number of observations it is computed
+// from. `work` is self-contained (it holds copies of everything it reads), so any thread may run it once,
+// while the optimiser goes on answering Ask and Tell from the model it has.
+struct ModelJob {
+  int version = 0;
+  std::function<std::unique_ptr<ModelUpdate>()> work;
 };
 
 class Optimizer {
@@ -42,6 +57,22 @@ class Optimizer {
   virtual std::optional<Point> Recommendation() const = 0;
   // The model to store after a result, or nullopt for optimisers without one (all but ucl).
   virtual std::optional<ModelSnapshot> Snapshot() const = 0;
+
+  // Background model updates (only ucl has a model to update). Off (the default): Tell and Observe
+  // update the model themselves. On: they only condition the current model, and a model update that
+  // falls due is handed out by TakeModelJob, to be run anywhere and installed with InstallModel. The state
+  // is then a function of the Ask/Tell sequence and of where in it each update was installed, which the
+  // scheduler records (ServerStore::RecordModelUpdate) and a replay repeats with ReplayModelUpdate.
+  virtual void SetBackgroundModel(bool /*on*/) {}
+  // The update now due, or nullopt when none is or one is out (taken and neither installed nor dropped).
+  virtual std::optional<ModelJob> TakeModelJob() { return std::nullopt; }
+  // Installs the update of the job taken for `version`.
+  virtual void InstallModel(int /*version*/, std::unique_ptr<ModelUpdate> /*update*/) {}
+  // The job out will not be installed (its result could not be recorded): the next TakeModelJob makes
+  // a fresh one.
+  virtual void DropModelJob() {}
+  // What installing the job for `version` at this point did, computed here and now (a replay).
+  virtual void ReplayModelUpdate(int /*version*/) {}
 };
 
 // The measured gait an optimiser without a model recommends: the one with the most completed trials,

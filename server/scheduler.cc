@@ -92,6 +92,8 @@ Status Scheduler::Load(std::int64_t now_unix_ms) {
     if (!trials.ok()) return trials.status();
     if (Status replayed = Replay(runtime.get(), *trials); !replayed.ok()) return replayed;
     if (Status queued = LoadQueue(runtime.get()); !queued.ok()) return queued;
+    // An update due when the server stopped (computed, or not yet, but never installed) is made again.
+    ScheduleModelWork(runtime.get(), now_unix_ms);
     const auto grace_ms = static_cast<std::int64_t>(config->trial.lease_grace_s * 1000.0);
     const auto lease_ms =
         static_cast<std::int64_t>((config->trial.duration_s + config->trial.lease_grace_s) * 1000.0);
@@ -110,17 +112,27 @@ Status Scheduler::Replay(StudyRuntime* runtime, const std::vector<TrialRow>& tri
   struct Step {
     std::int64_t at;
     bool is_ask;
-    const TrialRow* trial;
+    const TrialRow* trial;  // null for a model update
+    int model_version;
   };
   std::vector<Step> steps;
   std::vector<std::int64_t> retried;
   for (const TrialRow& trial : trials) {
-    if (!trial.retry_of) steps.push_back({trial.ask_step, true, &trial});
+    if (!trial.retry_of) steps.push_back({trial.ask_step, true, &trial, 0});
     if (trial.retry_of) retried.push_back(*trial.retry_of);
-    if (trial.tell_step) steps.push_back({*trial.tell_step, false, &trial});
+    if (trial.tell_step) steps.push_back({*trial.tell_step, false, &trial, 0});
+  }
+  if (runtime->row.background_models) {
+    Result<std::vector<storage::ModelUpdateRow>> updates = store_->ModelUpdatesOfStudy(runtime->row.id);
+    if (!updates.ok()) return updates.status();
+    for (const storage::ModelUpdateRow& update : *updates) steps.push_back({update.step, false, nullptr, update.version});
   }
   std::sort(steps.begin(), steps.end(), [](const Step& a, const Step& b) { return a.at < b.at; });
   for (const Step& step : steps) {
+    if (step.trial == nullptr) {
+      runtime->optimizer->ReplayModelUpdate(step.model_version);
+      continue;
+    }
     const TrialRow& trial = *step.trial;
     const bool proposed = trial.source == storage::TrialSource::kOptimizer;
     if (step.is_ask && !proposed) continue;  // a queued or hand-entered gait was never asked
@@ -146,7 +158,8 @@ Status Scheduler::Replay(StudyRuntime* runtime, const std::vector<TrialRow>& tri
 
 std::unique_ptr<Scheduler::StudyRuntime> Scheduler::NewRuntime(const storage::StudyRow& row, const StudyConfig& config,
                                                                std::unique_ptr<Optimizer> optimizer) {
-  auto runtime = std::make_unique<StudyRuntime>(StudyRuntime{row, config, std::move(optimizer), {}, {}});
+  if (optimizer) optimizer->SetBackgroundModel(row.background_models);
+  auto runtime = std::make_unique<StudyRuntime>(StudyRuntime{row, config, std::move(optimizer), {}, {}, ++generations_});
   return runtime;
 }
 
@@ -159,6 +172,7 @@ Status Scheduler::Rebuild(StudyRuntime* runtime) {
   if (Status replayed = Replay(fresh.get(), *trials); !replayed.ok()) return replayed;
   runtime->optimizer = std::move(fresh->optimizer);
   runtime->retry_queue = std::move(fresh->retry_queue);
+  runtime->generation = fresh->generation;
   return LoadQueue(runtime);
 }
 
@@ -171,6 +185,55 @@ Status Scheduler::LoadQueue(StudyRuntime* runtime) {
 
 Status Scheduler::EnsureOptimizer(StudyRuntime* runtime) {
   return runtime->optimizer ? Status::Ok() : Rebuild(runtime);
+}
+
+void Scheduler::ScheduleModelWork(StudyRuntime* runtime, std::int64_t now_unix_ms) {
+  if (!runtime->optimizer) return;
+  std::optional<ModelJob> job = runtime->optimizer->TakeModelJob();
+  if (!job) return;
+  if (worker_ != nullptr) return worker_->Submit(runtime->row.id, runtime->generation, std::move(*job));
+  (void)InstallModelUpdate(runtime, job->version, job->work(), now_unix_ms);
+}
+
+bool Scheduler::InstallModelUpdate(StudyRuntime* runtime, int version, std::unique_ptr<ModelUpdate> update,
+                                   std::int64_t now_unix_ms) {
+  Result<storage::ModelUpdateRow> recorded = store_->RecordModelUpdate(runtime->row.id, version, now_unix_ms);
+  if (!recorded.ok()) {
+    runtime->optimizer->DropModelJob();
+    storage::EventRow event{0, now_unix_ms, runtime->row.id, std::nullopt, "", "model_update_not_recorded",
+                            "the model update after " + std::to_string(version) +
+                                " observations was not installed: " + recorded.message()};
+    (void)store_->RecordEvent(event);
+    return false;
+  }
+  runtime->optimizer->InstallModel(version, std::move(update));
+  return true;
+}
+
+int Scheduler::PollModelWork(std::int64_t now_unix_ms) {
+  if (worker_ == nullptr) return 0;
+  int installed = 0;
+  for (ModelWorker::Finished& finished : worker_->TakeFinished()) {
+    StudyRuntime* runtime = nullptr;
+    for (auto& [name, study] : studies_)
+      if (study->row.id == finished.study_id) runtime = study.get();
+    // A study deleted, or an optimiser rebuilt since (its own jobs are its own), drops the result.
+    if (runtime == nullptr || !runtime->optimizer || runtime->generation != finished.generation) continue;
+    if (!finished.update) {
+      runtime->optimizer->DropModelJob();
+      storage::EventRow event{0, now_unix_ms, runtime->row.id, std::nullopt, "", "model_update_failed",
+                              "the model update after " + std::to_string(finished.version) +
+                                  " observations failed: " + finished.error};
+      (void)store_->RecordEvent(event);
+      continue;
+    }
+    if (InstallModelUpdate(runtime, finished.version, std::move(finished.update), now_unix_ms)) {
+      ++installed;
+      SnapshotPosterior(*runtime, now_unix_ms);
+    }
+    ScheduleModelWork(runtime, now_unix_ms);
+  }
+  return installed;
 }
 
 void Scheduler::SnapshotPosterior(const StudyRuntime& runtime, std::int64_t now_unix_ms) {
@@ -500,6 +563,7 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
                                      : Reject(result, trial.study_id, "could not store the failure: " + ended.message(), now_unix_ms);
     results_waiting_.erase(trial.id);
     if (trial.source == storage::TrialSource::kOptimizer) runtime->optimizer->TellFailed(trial.parameters);
+    ScheduleModelWork(runtime, now_unix_ms);
     SnapshotPosterior(*runtime, now_unix_ms);
     return ResultDecision{true, false, "failure recorded", false, false, std::nullopt};
   }
@@ -525,6 +589,7 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   results_waiting_.erase(trial.id);
   if (trial.source == storage::TrialSource::kOptimizer) runtime->optimizer->Tell(trial.parameters, metrics.cost);
   else runtime->optimizer->Observe(trial.parameters, metrics.cost);
+  ScheduleModelWork(runtime, now_unix_ms);
   SnapshotPosterior(*runtime, now_unix_ms);
   if (*completed) runtime->row.state = storage::StudyState::kCompleted;
   ResultDecision accepted{true, false, "", *completed, false, std::nullopt};
@@ -794,6 +859,7 @@ Result<storage::TrialRow> Scheduler::TellResult(const std::string& name, const n
   Result<std::pair<storage::TrialRow, bool>> stored = store_->InsertToldTrial(told);
   if (!stored.ok()) return stored.status();
   runtime->optimizer->Observe(point, cost);
+  ScheduleModelWork(runtime, now_unix_ms);
   SnapshotPosterior(*runtime, now_unix_ms);
   if (stored->second) runtime->row.state = storage::StudyState::kCompleted;
   return stored->first;

@@ -3,6 +3,12 @@
 // leases (deadline = issue time + duration + grace), abandons trials whose lease runs out and hands
 // their points out again, and validates and stores results.
 //
+// Model updates. A study created since schema v6 updates its optimiser's model in the background
+// (Optimizer::SetBackgroundModel): after a result the scheduler takes the ModelJob due and submits it to
+// the ModelWorker given to UseModelWorker, and PollModelWork installs what it finished, recording the step
+// of the study's ask/tell clock at which it did (ServerStore::RecordModelUpdate) so that a replay installs
+// it at the same place. Without a worker the job runs at once, inside the call that made it due.
+//
 // A ucl study's posterior is stored as a snapshot (ServerStore::StorePosterior) when the study is created
 // and after every result told to its optimiser, for `gaitopt posterior`; the snapshots are a view, never
 // an input: a restart rebuilds the optimiser by replay.
@@ -22,6 +28,7 @@
 
 #include "gait/status.h"
 #include "gait/trace.h"
+#include "server/model_worker.h"
 #include "server/optimizer.h"
 #include "study/study.h"
 #include "storage/server_store.h"
@@ -97,6 +104,13 @@ class Scheduler {
                                        std::optional<double> speed_mps, const std::string& who,
                                        std::int64_t now_unix_ms);
 
+  // Runs model jobs on `worker` from now on (null: at once, on the caller's thread). The worker must
+  // outlive the scheduler's use of it.
+  void UseModelWorker(ModelWorker* worker) { worker_ = worker; }
+  // Installs every model update the worker has finished (and stores the study's snapshot after it), then
+  // submits the next update due. Returns how many it installed.
+  int PollModelWork(std::int64_t now_unix_ms);
+
   // The config of a study loaded or created by this scheduler, or nullptr.
   const StudyConfig* FindConfig(const std::string& study) const;
   // How many points are waiting to be handed out again.
@@ -109,9 +123,15 @@ class Scheduler {
     std::unique_ptr<Optimizer> optimizer;  // null for a completed study until EnsureOptimizer
     std::deque<storage::TrialRow> retry_queue;  // abandoned trials whose point has not been reissued
     std::deque<storage::QueuedGait> queued;     // gaits a person queued, not yet issued
+    std::uint64_t generation = 0;  // counts optimiser instances: a model job of an older one is dropped
   };
 
   Status Replay(StudyRuntime* runtime, const std::vector<storage::TrialRow>& trials);
+  // Submits the study's model job now due, if any (or, without a worker, runs and installs it).
+  void ScheduleModelWork(StudyRuntime* runtime, std::int64_t now_unix_ms);
+  // Records the update's step and installs it; a failure to record drops it (the job is taken again).
+  bool InstallModelUpdate(StudyRuntime* runtime, int version, std::unique_ptr<ModelUpdate> update,
+                          std::int64_t now_unix_ms);
   // A fresh optimiser and retry queue for the study, replayed from the database (after a point was
   // asked but could not be recorded, so that the optimiser's state stays a function of the database).
   Status Rebuild(StudyRuntime* runtime);
@@ -157,6 +177,8 @@ class Scheduler {
                                                              const std::string& verb);
 
   storage::ServerStore* store_;
+  ModelWorker* worker_ = nullptr;
+  std::uint64_t generations_ = 0;
   std::map<std::string, std::unique_ptr<StudyRuntime>> studies_;
   // Trials whose result arrived but could not be stored yet (retry_later), with when it last arrived:
   // their leases are held while the agent keeps sending it (kDeferredHoldMs after the last copy), so a

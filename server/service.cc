@@ -93,7 +93,9 @@ Service::Service(DatabaseLock lock, std::unique_ptr<storage::ServerStore> store,
       assignment_writers_(participant_),
       ack_writers_(participant_),
       reply_writer_(participant_),
-      waitset_(participant_) {
+      waitset_(participant_),
+      model_worker_([this] { waitset_.Wake(); }) {
+  scheduler_.UseModelWorker(&model_worker_);
   waitset_.Attach(status_reader_.condition());
   waitset_.Attach(work_reader_.condition());
   waitset_.Attach(result_reader_.condition());
@@ -146,6 +148,7 @@ void Service::Run(const std::atomic<bool>& stop) {
     Guarded("control request", [this] { OnControl(); });
     Guarded("trial result", [this] { OnResults(); });  // before requests: a result frees budget
     Guarded("work request", [this] { OnWorkRequests(); });
+    Guarded("model update", [this] { scheduler_.PollModelWork(NowUnixMs()); });
     if (std::chrono::steady_clock::now() >= next_lease_check) {
       Guarded("server presence", [this] { OnServerPresence(); });
       for (std::int64_t trial_id : scheduler_.ExpireLeases(NowUnixMs()))

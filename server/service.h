@@ -16,6 +16,7 @@
 #include "idl/dds.h"
 #include "idl/messages.h"
 #include "server/agent_writers.h"
+#include "server/model_worker.h"
 #include "server/scheduler.h"
 #include "server/single_server.h"
 #include "storage/server_store.h"
@@ -80,6 +81,9 @@ class Service {
   AgentWriters<wire::ResultAckMsg> ack_writers_;
   wire::Writer<wire::ControlReplyMsg> reply_writer_;
   wire::WaitSet waitset_;
+  // Refits and rebuilds, off the loop; it wakes the waitset when one is done. Last: it stops (and its
+  // thread stops calling into waitset_) before anything above goes.
+  ModelWorker model_worker_;
 };
 
 // Wall-clock time in unix milliseconds.

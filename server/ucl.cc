@@ -243,71 +243,166 @@ void UclOptimizer::Observe(const Point& point, double cost) {
   (void)posterior_->CachePendingColumns(pending_);
 }
 
+struct UclOptimizer::ModelInputs {
+  StudyConfig config;
+  ArmGrid grid;
+  Eigen::MatrixXd rows;
+  Eigen::VectorXd sim_mean;
+  Eigen::MatrixXd basis;
+  bool has_prior = false, affine = false;
+  std::optional<gp::MaternHyper> prior_hyper;
+  double prior_reward_mean = 0.0, prior_reward_sd = 1.0;
+  std::vector<std::pair<int, double>> rewards;  // the first `version` observations, raw
+  gp::MaternHyper start;                        // the current kernel: the refit's first start
+  double noise_floor = kUclNoiseFloor;
+  bool refit = false;
+};
+
+struct UclOptimizer::Model : ModelUpdate {
+  double reward_mean = 0.0, reward_sd = 1.0, noise_floor = kUclNoiseFloor;
+  gp::MaternHyper hyper;
+  bool refitted = false;
+  std::optional<gp::GridPosterior> posterior;  // nullopt when it could not be built
+};
+
+bool UclOptimizer::RefitDue(int after, int through) const {
+  const int every = config_.ucl.refit_every;
+  if (every <= 0) return false;
+  const int last_multiple = through / every * every;
+  return last_multiple > after && last_multiple >= UclMinimumFitObservations(grid_.dims());
+}
+
+bool UclOptimizer::ModelDue(int after, int through) const {
+  return through > after && (!prior_ || RefitDue(after, through));
+}
+
+UclOptimizer::ModelInputs UclOptimizer::InputsFor(int version) const {
+  ModelInputs inputs{config_, grid_, rows_, sim_mean_, basis_, prior_.has_value(), Affine(), prior_hyper_,
+                     prior_ ? prior_->reward_mean : 0.0, prior_ ? prior_->reward_sd : 1.0,
+                     {rewards_.begin(), rewards_.begin() + version}, hyper_, noise_floor_,
+                     RefitDue(background_ ? model_version_ : version - 1, version)};
+  return inputs;
+}
+
+std::unique_ptr<UclOptimizer::Model> UclOptimizer::ComputeModel(const ModelInputs& in) {
+  auto model = std::make_unique<Model>();
+  const auto n = static_cast<Eigen::Index>(in.rewards.size());
+  // The standardisation: the prior's, or the rewards' own mean and sample sd (1 while fewer than two differ).
+  model->reward_mean = in.prior_reward_mean;
+  model->reward_sd = in.prior_reward_sd;
+  if (!in.has_prior && n > 0) {
+    double sum = 0.0, squares = 0.0;
+    for (const auto& [arm, reward] : in.rewards) sum += reward;
+    model->reward_mean = sum / static_cast<double>(n);
+    for (const auto& [arm, reward] : in.rewards) squares += (reward - model->reward_mean) * (reward - model->reward_mean);
+    const double sd = n >= 2 ? std::sqrt(squares / (static_cast<double>(n) - 1.0)) : 0.0;
+    model->reward_sd = sd > 0.0 ? sd : 1.0;
+  }
+  std::vector<gp::Observation> observations;
+  for (const auto& [arm, reward] : in.rewards)
+    observations.push_back({arm, (reward - model->reward_mean) / model->reward_sd, 1.0});
+  model->hyper = in.start;
+  model->noise_floor = in.noise_floor;
+  if (in.refit) {
+    Eigen::MatrixXd x(n, in.grid.dims());
+    Eigen::VectorXd y(n);
+    std::vector<int> arms;
+    std::vector<std::pair<int, double>> values;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const gp::Observation& observation = observations[static_cast<std::size_t>(i)];
+      x.row(i) = in.rows.row(observation.arm);
+      y(i) = observation.y - in.sim_mean(observation.arm);
+      arms.push_back(observation.arm);
+      values.emplace_back(observation.arm, observation.y);
+    }
+    model->noise_floor = NoiseFloor(values, in.config.noise_sd, model->reward_sd);
+    gp::FitOptions options;
+    options.bounds = UclBounds(in.grid, model->noise_floor);
+    options.prior = in.prior_hyper && !in.affine ? gp::HyperPrior::CentredOn(in.prior_hyper->length_scales)
+                                                 : gp::HyperPrior::LowDimensional(in.grid.dims());
+    if (in.prior_hyper)
+      options.prior->log_signal_variance_mean =
+          std::log(in.affine ? kUclDiscrepancyVariance : in.prior_hyper->signal_variance);
+    if (in.basis.cols() > 0) options.basis = in.basis(arms, Eigen::all);
+    options.starts_at = {in.start, ModeOf(*options.prior)};
+    options.random_starts = in.config.ucl.fit_starts - 1;
+    options.seed = in.config.seed + static_cast<std::uint64_t>(n);
+    Result<gp::MaternHyper> fitted = gp::FitHyperparameters(x, y, Eigen::VectorXd::Ones(n), options);
+    if (fitted.ok()) {
+      model->hyper = *fitted;
+      model->refitted = true;
+    }
+  }
+  // The posterior under the (new) kernel; a refit whose kernel cannot carry the data falls back to the old one.
+  for (int attempt = 0; attempt < 2 && !model->posterior; ++attempt) {
+    Result<gp::GridPosterior> fresh = gp::GridPosterior::Create(in.rows, model->hyper, in.sim_mean, in.basis);
+    if (fresh.ok()) {
+      fresh->Reserve(in.config.budget + 8);
+      if (observations.empty() || fresh->ObserveBatch(observations).ok()) model->posterior = std::move(fresh).value();
+    }
+    if (!model->posterior && model->refitted) {
+      model->hyper = in.start;
+      model->refitted = false;
+    } else {
+      break;
+    }
+  }
+  return model;
+}
+
+void UclOptimizer::Install(int version, Model& model) {
+  model_version_ = version;
+  job_out_ = false;
+  noise_floor_ = model.noise_floor;
+  if (!model.posterior) return;  // the current posterior stays, with every observation
+  reward_mean_ = model.reward_mean;
+  reward_sd_ = model.reward_sd;
+  hyper_ = model.hyper;
+  if (model.refitted) {
+    ++fits_;
+    hyper_source_ = "refit after " + std::to_string(version) + " observations";
+  }
+  posterior_ = std::move(*model.posterior);
+  // The observations told while the update was computed. A posterior that cannot take one (a pivot that
+  // is not positive) goes on without it; the reward stays in rewards_, as in ObserveArm.
+  for (std::size_t k = static_cast<std::size_t>(version); k < rewards_.size(); ++k)
+    (void)posterior_->Observe(rewards_[k].first, (rewards_[k].second - reward_mean_) / reward_sd_);
+  (void)posterior_->CachePendingColumns(pending_);
+}
+
 void UclOptimizer::ObserveArm(int arm, double reward) {
   rewards_.emplace_back(arm, reward);
   const int n = static_cast<int>(rewards_.size());
-  const bool restandardise = !prior_;
-  if (restandardise) Restandardise();
-  const int every = config_.ucl.refit_every;
-  if (every > 0 && n >= UclMinimumFitObservations(grid_.dims()) && n % every == 0) {
-    const gp::MaternHyper old = hyper_;
-    if (Refit() && RebuildPosterior().ok()) {
-      ++fits_;
-      hyper_source_ = "refit after " + std::to_string(n) + " observations";
-      return;
-    }
-    hyper_ = old;
+  if (!background_ && ModelDue(n - 1, n)) {
+    std::unique_ptr<Model> model = ComputeModel(InputsFor(n));
+    if (model->posterior) return Install(n, *model);
+    noise_floor_ = model->noise_floor;
   }
-  // A posterior that cannot take the observation (a pivot that is not positive) stays as it was; the
-  // reward stays in rewards_. Deterministic, so a replay does the same.
-  if (restandardise) {
-    (void)RebuildPosterior();
-  } else {
-    (void)posterior_->Observe(arm, (reward - reward_mean_) / reward_sd_);
-  }
+  // Deterministic, so a replay does the same.
+  (void)posterior_->Observe(arm, (reward - reward_mean_) / reward_sd_);
 }
 
-void UclOptimizer::Restandardise() {
-  const auto n = static_cast<double>(rewards_.size());
-  double sum = 0.0;
-  for (const auto& [arm, reward] : rewards_) sum += reward;
-  reward_mean_ = sum / n;
-  double squares = 0.0;
-  for (const auto& [arm, reward] : rewards_) squares += (reward - reward_mean_) * (reward - reward_mean_);
-  const double sd = rewards_.size() >= 2 ? std::sqrt(squares / (n - 1.0)) : 0.0;
-  reward_sd_ = sd > 0.0 ? sd : 1.0;
+std::optional<ModelJob> UclOptimizer::TakeModelJob() {
+  const int n = static_cast<int>(rewards_.size());
+  if (!background_ || job_out_ || !ModelDue(model_version_, n)) return std::nullopt;
+  job_out_ = true;
+  auto inputs = std::make_shared<const ModelInputs>(InputsFor(n));
+  return ModelJob{n, [inputs]() -> std::unique_ptr<ModelUpdate> { return ComputeModel(*inputs); }};
 }
 
-bool UclOptimizer::Refit() {
-  const std::vector<gp::Observation> observations = StandardisedObservations();
-  const auto n = static_cast<Eigen::Index>(observations.size());
-  Eigen::MatrixXd x(n, grid_.dims());
-  Eigen::VectorXd y(n);
-  std::vector<int> arms;
-  std::vector<std::pair<int, double>> values;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const gp::Observation& observation = observations[static_cast<std::size_t>(i)];
-    x.row(i) = rows_.row(observation.arm);
-    y(i) = observation.y - sim_mean_(observation.arm);
-    arms.push_back(observation.arm);
-    values.emplace_back(observation.arm, observation.y);
+void UclOptimizer::InstallModel(int version, std::unique_ptr<ModelUpdate> update) {
+  auto* model = dynamic_cast<Model*>(update.get());
+  if (model == nullptr || version > static_cast<int>(rewards_.size())) {
+    job_out_ = false;
+    return;
   }
-  noise_floor_ = NoiseFloor(values, config_.noise_sd, reward_sd_);
-  gp::FitOptions options;
-  options.bounds = UclBounds(grid_, noise_floor_);
-  options.prior = prior_hyper_ && !Affine() ? gp::HyperPrior::CentredOn(prior_hyper_->length_scales)
-                                            : gp::HyperPrior::LowDimensional(grid_.dims());
-  if (prior_hyper_)
-    options.prior->log_signal_variance_mean =
-        std::log(Affine() ? kUclDiscrepancyVariance : prior_hyper_->signal_variance);
-  if (basis_.cols() > 0) options.basis = basis_(arms, Eigen::all);
-  options.starts_at = {hyper_, ModeOf(*options.prior)};
-  options.random_starts = config_.ucl.fit_starts - 1;
-  options.seed = config_.seed + static_cast<std::uint64_t>(n);
-  Result<gp::MaternHyper> fitted = gp::FitHyperparameters(x, y, Eigen::VectorXd::Ones(n), options);
-  if (!fitted.ok()) return false;
-  hyper_ = *fitted;
-  return true;
+  Install(version, *model);
+}
+
+void UclOptimizer::ReplayModelUpdate(int version) {
+  if (version < 0 || version > static_cast<int>(rewards_.size())) return;
+  std::unique_ptr<Model> model = ComputeModel(InputsFor(version));
+  Install(version, *model);
 }
 
 std::optional<UclOptimizer::AffineMap> UclOptimizer::Map() const {

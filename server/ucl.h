@@ -18,6 +18,13 @@
 //    initial_design asks are SpaceFillingArms (seeded).
 //  Never inherited: the robot's noise. It starts at kUclRobotNoiseVariance and is fitted with the rest.
 //
+// Background models (SetBackgroundModel, every study the scheduler creates): Tell only conditions the
+// current posterior (under the current standardisation); the refit, restandardisation and rebuild that
+// fall due are a ModelJob computed from the first `version` observations, installed later with the
+// observations told meanwhile conditioned on again. A refit is due when a multiple of refit_every (at least
+// UclMinimumFitObservations) lies between the last update's version and this one. Without it, all of
+// that happens inside the Tell that makes it due (a refit exactly at multiples of refit_every).
+//
 // Fits. After every refit_every-th observation, from UclMinimumFitObservations(d) on, the kernel's
 // hyper-parameters are refitted by MAP (ucl_model.h: priors, bounds, NoiseFloor from the study's
 // cost.noise_sd and the scatter of repeated arms) from the current values and fit_starts - 1 seeded draws
@@ -72,6 +79,13 @@ class UclOptimizer : public Optimizer {
   std::optional<Point> Recommendation() const override;
   // observation_count, HyperparametersJson() and SnapshotData().
   std::optional<ModelSnapshot> Snapshot() const override;
+  void SetBackgroundModel(bool on) override { background_ = on; }
+  std::optional<ModelJob> TakeModelJob() override;
+  void InstallModel(int version, std::unique_ptr<ModelUpdate> update) override;
+  void DropModelJob() override { job_out_ = false; }
+  void ReplayModelUpdate(int version) override;
+  // The observations the last model update was computed from.
+  int model_version() const { return model_version_; }
 
   // The standard deviation of the standardised reward at every arm given the pending arms, and the UCL
   // index Q the Ask at step t would rank the arms by.
@@ -120,12 +134,21 @@ class UclOptimizer : public Optimizer {
     double reward; // tells only
   };
 
+  // Everything a model update reads, copied (ModelJob::work runs on another thread), and what it makes.
+  struct ModelInputs;
+  struct Model;
   UclOptimizer(const StudyConfig& config, ArmGrid grid);
   Status BuildPrior(const PriorData& prior);
   Status RebuildPosterior();
   void ObserveArm(int arm, double reward);
-  bool Refit();
-  void Restandardise();
+  // Whether the model update for observations (after, through] is due: a restandardisation (no prior)
+  // or a refit (RefitDue).
+  bool ModelDue(int after, int through) const;
+  bool RefitDue(int after, int through) const;
+  ModelInputs InputsFor(int version) const;
+  static std::unique_ptr<Model> ComputeModel(const ModelInputs& inputs);
+  // Installs a computed model: its posterior, with the observations after `version` conditioned on again.
+  void Install(int version, Model& model);
   std::optional<int> NextDesignArm() const;
   int ChooseByIndex();
   nlohmann::json KernelJson(const gp::MaternHyper& hyper) const;
@@ -153,6 +176,9 @@ class UclOptimizer : public Optimizer {
   std::vector<Step> steps_;
   int ask_count_ = 0;
   SplitMix64 rng_;
+  bool background_ = false;
+  bool job_out_ = false;   // a ModelJob taken and not yet installed or dropped
+  int model_version_ = 0;  // observations the last model update was computed from
 };
 
 Result<std::unique_ptr<Optimizer>> MakeUcl(const StudyConfig& config, const PriorData& prior);

@@ -23,7 +23,7 @@ namespace detail {
 class Database;
 }
 
-inline constexpr int kSchemaVersion = 5;
+inline constexpr int kSchemaVersion = 6;
 
 enum class TrialState { kIssued, kCompleted, kFailed, kAbandoned };
 const char* TrialStateName(TrialState state);  // "issued", "completed", "failed", "abandoned"
@@ -48,6 +48,18 @@ struct StudyRow {
   std::optional<std::int64_t> completed_unix_ms;
   bool stopped = false;   // hands out no new trials (`study stop`); its running trials finish
   bool archived = false;  // hidden from `study list` unless --all (`study archive`)
+  // Its optimiser's model is updated off the server's loop, installed at the steps model_updates records
+  // (every study created since schema v6); false: inside each tell, as before.
+  bool background_models = false;
+};
+
+// A model update installed into a study's optimiser: `version` is the number of observations it was
+// computed from, `step` the study's ask/tell clock when it was installed (Optimizer::InstallModel).
+struct ModelUpdateRow {
+  std::int64_t study_id = 0;
+  std::int64_t step = 0;
+  int version = 0;
+  std::int64_t installed_unix_ms = 0;
 };
 
 struct TrialMetrics {
@@ -230,6 +242,10 @@ class ServerStore {
 
   // Posterior snapshots.
   Status StorePosterior(const PosteriorRow& posterior);
+  // Records a model update as installed now, at the study's next step of its ask/tell clock; returns the row.
+  Result<ModelUpdateRow> RecordModelUpdate(std::int64_t study_id, int version, std::int64_t now_unix_ms);
+  // The study's model updates in step order.
+  Result<std::vector<ModelUpdateRow>> ModelUpdatesOfStudy(std::int64_t study_id);
   Result<std::optional<PosteriorRow>> LatestPosterior(std::int64_t study_id);
 
   // Agents and events.

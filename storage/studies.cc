@@ -16,8 +16,8 @@ Result<StudyRow> ServerStore::CreateStudy(const StudyRow& study) {
   Result<std::optional<StudyRow>> existing = FindStudy(study.name);
   if (!existing.ok()) return existing.status();
   if (existing->has_value()) return Status::AlreadyExists("a study named '" + study.name + "' already exists");
-  if (Status ran = db_->Run("INSERT INTO studies (name, config_json, algorithm, state, seed, budget, created_unix_ms) "
-                            "VALUES (?, ?, ?, 'running', ?, ?, ?)",
+  if (Status ran = db_->Run("INSERT INTO studies (name, config_json, algorithm, state, seed, budget, created_unix_ms, "
+                            "background_models) VALUES (?, ?, ?, 'running', ?, ?, ?, 1)",
                             study.name, study.config_json, study.algorithm, study.seed, study.budget,
                             study.created_unix_ms);
       !ran.ok())
@@ -25,6 +25,7 @@ Result<StudyRow> ServerStore::CreateStudy(const StudyRow& study) {
   StudyRow created = study;
   created.id = db_->LastInsertRowId();
   created.state = StudyState::kRunning;
+  created.background_models = true;
   EventRow event;
   event.unix_ms = study.created_unix_ms;
   event.study_id = created.id;
@@ -112,6 +113,7 @@ Status ServerStore::DeleteStudy(std::int64_t study_id, const EventRow& event) {
       "DELETE FROM posteriors WHERE study_id = ?1",
       "DELETE FROM calibrations WHERE study_id = ?1",
       "DELETE FROM queued_gaits WHERE study_id = ?1",
+      "DELETE FROM model_updates WHERE study_id = ?1",
       "DELETE FROM studies WHERE id = ?1",
   };
   for (const char* statement : kStatements)

@@ -119,6 +119,7 @@ Result<StudyRow> ReadStudy(const Statement& row) {
   study.completed_unix_ms = row.OptionalInt(8);
   study.stopped = row.Int(9) != 0;
   study.archived = row.Int(10) != 0;
+  study.background_models = row.Int(11) != 0;
   return study;
 }
 

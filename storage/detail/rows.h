@@ -17,7 +17,8 @@ inline constexpr const char* kTrialColumns =
     "reward, distance_m, energy_j, specific_resistance, timing_jitter_s, source";
 
 inline constexpr const char* kStudyColumns =
-    "id, name, config_json, algorithm, state, seed, budget, created_unix_ms, completed_unix_ms, stopped, archived";
+    "id, name, config_json, algorithm, state, seed, budget, created_unix_ms, completed_unix_ms, stopped, archived, "
+    "background_models";
 
 inline constexpr const char* kCalibrationColumns =
     "id, study_id, created_unix_ms, gamma_json, sse, rms, samples, fit_json";

@@ -125,6 +125,19 @@ CREATE TABLE queued_gaits (
 );
 CREATE INDEX queued_gaits_by_study ON queued_gaits (study_id);
 )sql",
+    // v6: model updates made off the server's loop (a refit and rebuild on a worker thread), and the step
+    // of the study's ask/tell clock at which each was installed, so that a replay installs it at the same
+    // place. Studies created before keep updating their model inside each tell.
+    R"sql(
+ALTER TABLE studies ADD COLUMN background_models INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE model_updates (
+  study_id          INTEGER NOT NULL REFERENCES studies(id),
+  step              INTEGER NOT NULL,
+  version           INTEGER NOT NULL,
+  installed_unix_ms INTEGER NOT NULL,
+  PRIMARY KEY (study_id, step)
+);
+)sql",
 };
 
 inline constexpr const char* kOutboxMigrations[] = {

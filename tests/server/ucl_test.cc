@@ -9,7 +9,10 @@
 #include <filesystem>
 #include <memory>
 #include <numbers>
+#include <chrono>
+#include <cstring>
 #include <set>
+#include <thread>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -251,6 +254,87 @@ TEST(UclRefit, RefitEveryKRefitsAfterEveryKthObservationOnly) {
   }
   EXPECT_EQ(ucl->fits(), 1);  // at 8: 4 is below the minimum of 6
   EXPECT_EQ(json::parse(ucl->HyperparametersJson()).at("source"), "refit after 8 observations");
+}
+
+// --- Background model updates ---------------------------------------------------------------------------
+
+bool SameBits(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  return a.size() == b.size() && std::equal(a.data(), a.data() + a.size(), b.data(),
+                                            [](double x, double y) { return std::memcmp(&x, &y, sizeof x) == 0; });
+}
+
+// Installed as soon as each tell makes it due, a background update is the update the tell makes inline:
+// the same asks, fits and index, bit for bit, with and without a prior.
+TEST(UclBackground, InstalledRightAfterEachTellItIsTheInlineModel) {
+  for (const bool with_prior : {false, true}) {
+    const StudyConfig config = MustParse(UclStudy());
+    const PriorData prior = with_prior ? GridPrior(2) : PriorData{};
+    std::unique_ptr<UclOptimizer> inline_model = MustCreate(config, prior);
+    std::unique_ptr<UclOptimizer> background = MustCreate(config, prior);
+    ASSERT_TRUE(inline_model && background);
+    background->SetBackgroundModel(true);
+    int jobs = 0;
+    for (int t = 0; t < 11; ++t) {
+      const Point point = inline_model->Ask().value();
+      ASSERT_EQ(background->Ask().value(), point) << "ask " << t << (with_prior ? " with a prior" : "");
+      inline_model->Tell(point, CostAt(point));
+      background->Tell(point, CostAt(point));
+      if (std::optional<ModelJob> job = background->TakeModelJob()) {
+        ++jobs;
+        EXPECT_FALSE(background->TakeModelJob()) << "one job out at a time";
+        background->InstallModel(job->version, job->work());
+      }
+      ASSERT_TRUE(SameBits(inline_model->Index(t + 2), background->Index(t + 2))) << "after tell " << t;
+    }
+    EXPECT_EQ(background->fits(), inline_model->fits());
+    EXPECT_GT(background->fits(), 0);
+    EXPECT_EQ(jobs, with_prior ? 11 - UclMinimumFitObservations(2) + 1 : 11);
+  }
+}
+
+// While an update is computed (on another thread), tells condition the model the optimiser has and asks
+// are answered from it; when it is installed, the tells made meanwhile are conditioned on again. A replay
+// that installs the same version at the same place ends in the same state, bit for bit.
+TEST(UclBackground, AnUpdateInstalledLaterIsReplayedExactlyWhereItWasInstalled) {
+  const StudyConfig config = MustParse(UclStudy());
+  std::unique_ptr<UclOptimizer> live = MustCreate(config, GridPrior(2));
+  std::unique_ptr<UclOptimizer> replay = MustCreate(config, GridPrior(2));
+  ASSERT_TRUE(live && replay);
+  live->SetBackgroundModel(true);
+  replay->SetBackgroundModel(true);
+  const auto step = [&](UclOptimizer* ucl) {
+    const Point point = ucl->Ask().value();
+    ucl->Tell(point, CostAt(point));
+    return point;
+  };
+  const int minimum = UclMinimumFitObservations(2);
+  for (int t = 0; t < minimum; ++t) ASSERT_EQ(step(live.get()), step(replay.get()));
+  std::optional<ModelJob> job = live->TakeModelJob();
+  ASSERT_TRUE(job);
+  EXPECT_EQ(job->version, minimum);
+  std::unique_ptr<ModelUpdate> update;
+  std::thread worker([&] { update = job->work(); });
+  // Meanwhile: three more trials on the model the optimiser has, no refit yet.
+  for (int t = 0; t < 3; ++t) ASSERT_EQ(step(live.get()), step(replay.get()));
+  const Point out = live->Ask().value();  // one pending when the update lands
+  ASSERT_EQ(replay->Ask().value(), out);
+  EXPECT_EQ(live->fits(), 0);
+  worker.join();
+  live->InstallModel(job->version, std::move(update));
+  replay->ReplayModelUpdate(minimum);
+  EXPECT_EQ(live->fits(), 1);
+  EXPECT_EQ(live->model_version(), minimum);
+  EXPECT_EQ(live->posterior().observation_count(), minimum + 3);
+  ASSERT_TRUE(SameBits(live->Index(minimum + 5), replay->Index(minimum + 5)));
+  live->Tell(out, CostAt(out));
+  replay->Tell(out, CostAt(out));
+  for (int t = 0; t < 3; ++t) EXPECT_EQ(step(live.get()), step(replay.get()));
+  // The next update is due for everything told since.
+  std::optional<ModelJob> next = live->TakeModelJob();
+  ASSERT_TRUE(next);
+  EXPECT_EQ(next->version, minimum + 7);
+  live->DropModelJob();
+  EXPECT_TRUE(live->TakeModelJob());
 }
 
 // --- Ties, the space-filling start, the noise floor and the affine prior ---------------------------------
@@ -651,6 +735,59 @@ TEST_F(UclStudyTest, AServerRestartedMidStudyMakesTheSameNextProposalsAsOneNever
   ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();
   EXPECT_EQ(a->at("arms"), b->at("arms"));
   EXPECT_EQ(a->at("pending"), b->at("pending"));
+}
+
+// With a model worker, updates land whenever the worker finishes; where each landed is recorded, so a
+// restarted server replays every stored proposal exactly and ends in the state of one never stopped.
+TEST_F(UclStudyTest, UpdatesFromTheModelWorkerAreReplayedWhereTheyWereInstalled) {
+  // The same history on two databases: installs land only where install() polls, after the worker is done.
+  const auto drive = [](Server& server) {
+    ModelWorker worker;
+    server.scheduler->UseModelWorker(&worker);
+    const auto install = [&] {  // waits for the worker's job, if one is out, then installs it
+      for (int i = 0; i < 2000 && worker.Outstanding() > 0 && server.scheduler->PollModelWork(kStart_ms) == 0; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    };
+    std::int64_t seq = 1;
+    for (int round = 0; round < 3; ++round) {  // 9 of the budget of 12
+      const storage::TrialRow a = MustRun(server.scheduler.get(), "sim-a", seq);
+      const storage::TrialRow b = MustRun(server.scheduler.get(), "sim-b", seq++);
+      MustComplete(server.scheduler.get(), a);  // submits an update
+      const storage::TrialRow c = MustRun(server.scheduler.get(), "sim-a", seq++);  // before it lands
+      MustComplete(server.scheduler.get(), b);
+      install();  // lands with b told after it was taken
+      MustComplete(server.scheduler.get(), c);
+      if (round % 2 == 1) install();
+    }
+    while (worker.Outstanding() > 0) install();  // an install may submit the next update due
+    server.scheduler->UseModelWorker(nullptr);  // from here on, updates are made inline
+    return MustRun(server.scheduler.get(), "sim-a", 100);
+  };
+  Server interrupted = NewServer("interrupted.db");
+  Server uninterrupted = NewServer("uninterrupted.db");
+  ASSERT_TRUE(interrupted.scheduler && uninterrupted.scheduler);
+  const storage::TrialRow pending = drive(interrupted);
+  ASSERT_EQ(drive(uninterrupted).parameters, pending.parameters);
+  Result<std::vector<storage::ModelUpdateRow>> updates =
+      interrupted.store->ModelUpdatesOfStudy(interrupted.store->FindStudy("ucl").value()->id);
+  ASSERT_TRUE(updates.ok());
+  EXPECT_GE(updates->size(), 3u);
+  interrupted.scheduler.reset();
+  interrupted.store.reset();
+  Server restarted = Open("interrupted.db");
+  ASSERT_TRUE(restarted.scheduler);
+  Result<std::vector<storage::EventRow>> events = restarted.store->Events(std::nullopt);
+  ASSERT_TRUE(events.ok());
+  for (const storage::EventRow& event : *events) EXPECT_NE(event.kind, "replay_mismatch") << event.detail;
+  // The pending trial completes on both; the stored posteriors are the same to the last bit.
+  EXPECT_EQ(MustRun(restarted.scheduler.get(), "sim-a", 100).parameters, pending.parameters);
+  MustComplete(restarted.scheduler.get(), pending);
+  MustComplete(uninterrupted.scheduler.get(), MustRun(uninterrupted.scheduler.get(), "sim-a", 100));
+  Result<json> a = query::AnswerQuery(restarted.store.get(), "posterior", R"({"name": "ucl", "all": true})");
+  Result<json> b = query::AnswerQuery(uninterrupted.store.get(), "posterior", R"({"name": "ucl", "all": true})");
+  ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();
+  EXPECT_EQ(a->at("arms").dump(), b->at("arms").dump());
+  EXPECT_EQ(a->at("hyperparameters").dump(), b->at("hyperparameters").dump());
 }
 
 TEST_F(UclStudyTest, EveryResultStoresASnapshotThatPosteriorAndBestRead) {
