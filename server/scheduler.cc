@@ -10,9 +10,16 @@
 
 #include "gait/cost.h"
 #include "gait/did_you_mean.h"
+#include "server/ucl_model.h"
 
 namespace gaitopt::server {
 namespace {
+
+// The version of the "job" that builds a study's optimiser on the worker (a prior fit), and its result.
+constexpr int kBuildVersion = -1;
+struct BuiltOptimizer : ModelUpdate {
+  Result<std::unique_ptr<Optimizer>> optimizer = Status::Internal("not built");
+};
 
 // A storage failure that passes (full disk, I/O error, busy file), as against one that will not.
 bool IsPassing(StatusCode code) { return code == StatusCode::kIOError || code == StatusCode::kUnavailable; }
@@ -159,7 +166,7 @@ Status Scheduler::Replay(StudyRuntime* runtime, const std::vector<TrialRow>& tri
 std::unique_ptr<Scheduler::StudyRuntime> Scheduler::NewRuntime(const storage::StudyRow& row, const StudyConfig& config,
                                                                std::unique_ptr<Optimizer> optimizer) {
   if (optimizer) optimizer->SetBackgroundModel(row.background_models);
-  auto runtime = std::make_unique<StudyRuntime>(StudyRuntime{row, config, std::move(optimizer), {}, {}, ++generations_});
+  auto runtime = std::make_unique<StudyRuntime>(StudyRuntime{row, config, std::move(optimizer), {}, {}, ++generations_, false, ""});
   return runtime;
 }
 
@@ -184,6 +191,10 @@ Status Scheduler::LoadQueue(StudyRuntime* runtime) {
 }
 
 Status Scheduler::EnsureOptimizer(StudyRuntime* runtime) {
+  if (runtime->building)
+    return Status::Unavailable("study '" + runtime->row.name + "' is still fitting its prior; try again in a moment");
+  if (!runtime->build_error.empty())
+    return Status::FailedPrecondition("study '" + runtime->row.name + "' has no model: " + runtime->build_error);
   return runtime->optimizer ? Status::Ok() : Rebuild(runtime);
 }
 
@@ -218,7 +229,13 @@ int Scheduler::PollModelWork(std::int64_t now_unix_ms) {
     for (auto& [name, study] : studies_)
       if (study->row.id == finished.study_id) runtime = study.get();
     // A study deleted, or an optimiser rebuilt since (its own jobs are its own), drops the result.
-    if (runtime == nullptr || !runtime->optimizer || runtime->generation != finished.generation) continue;
+    if (runtime == nullptr || runtime->generation != finished.generation) continue;
+    if (finished.version == kBuildVersion) {
+      InstallBuilt(runtime, finished, now_unix_ms);
+      ++installed;
+      continue;
+    }
+    if (!runtime->optimizer) continue;
     if (!finished.update) {
       runtime->optimizer->DropModelJob();
       storage::EventRow event{0, now_unix_ms, runtime->row.id, std::nullopt, "", "model_update_failed",
@@ -234,6 +251,25 @@ int Scheduler::PollModelWork(std::int64_t now_unix_ms) {
     ScheduleModelWork(runtime, now_unix_ms);
   }
   return installed;
+}
+
+void Scheduler::InstallBuilt(StudyRuntime* runtime, ModelWorker::Finished& finished, std::int64_t now_unix_ms) {
+  runtime->building = false;
+  auto* built = dynamic_cast<BuiltOptimizer*>(finished.update.get());
+  std::string error = finished.error;
+  if (built != nullptr && built->optimizer.ok()) {
+    runtime->optimizer = std::move(built->optimizer).value();
+    runtime->optimizer->SetBackgroundModel(runtime->row.background_models);
+    char seconds[32];
+    std::snprintf(seconds, sizeof seconds, "%.2f", finished.seconds);
+    (void)store_->RecordEvent({0, now_unix_ms, runtime->row.id, std::nullopt, "", "model_built",
+                               std::string("the prior was fitted in ") + seconds + " s; trials can start"});
+    SnapshotPosterior(*runtime, now_unix_ms);
+    return;
+  }
+  if (built != nullptr) error = built->optimizer.message();
+  runtime->build_error = error.empty() ? "the build failed" : error;
+  (void)store_->RecordEvent({0, now_unix_ms, runtime->row.id, std::nullopt, "", "model_build_failed", runtime->build_error});
 }
 
 void Scheduler::SnapshotPosterior(const StudyRuntime& runtime, std::int64_t now_unix_ms) {
@@ -298,8 +334,19 @@ Result<storage::StudyRow> Scheduler::CreateStudy(const std::string& study_json, 
     return Status::AlreadyExists("a study named '" + config->name + "' already exists with another configuration (" +
                                  Differences((*existing)->config_json, StudyToJson(*config)) + ")");
   }
-  Result<std::unique_ptr<Optimizer>> optimizer = BuildOptimizer(*config);
-  if (!optimizer.ok()) return optimizer.status();
+  Result<PriorData> prior = LoadPrior(*config);
+  if (!prior.ok()) return prior.status();
+  // A prior means a fit: on the worker, once the prior is known to be usable.
+  const bool build_later = worker_ != nullptr && !prior->empty() && config->algorithm == "ucl";
+  std::unique_ptr<Optimizer> built;
+  if (build_later) {
+    if (Result<PriorSummary> usable = SummarisePrior(*prior, ArmGrid(config->space)); !usable.ok())
+      return usable.status();
+  } else {
+    Result<std::unique_ptr<Optimizer>> optimizer = MakeOptimizer(*config, *prior);
+    if (!optimizer.ok()) return optimizer.status();
+    built = std::move(optimizer).value();
+  }
   storage::StudyRow row;
   row.name = config->name;
   row.config_json = StudyToJson(*config);
@@ -309,8 +356,19 @@ Result<storage::StudyRow> Scheduler::CreateStudy(const std::string& study_json, 
   row.created_unix_ms = now_unix_ms;
   Result<storage::StudyRow> created = store_->CreateStudy(row);
   if (!created.ok()) return created.status();
-  studies_[row.name] = NewRuntime(*created, *config, std::move(optimizer).value());
-  SnapshotPosterior(*studies_[row.name], now_unix_ms);
+  StudyRuntime* runtime = (studies_[row.name] = NewRuntime(*created, *config, std::move(built))).get();
+  if (!build_later) {
+    SnapshotPosterior(*runtime, now_unix_ms);
+    return created;
+  }
+  runtime->building = true;
+  auto inputs = std::make_shared<const std::pair<StudyConfig, PriorData>>(*config, std::move(prior).value());
+  worker_->Submit(created->id, runtime->generation,
+                  {kBuildVersion, [inputs]() -> std::unique_ptr<ModelUpdate> {
+                     auto result = std::make_unique<BuiltOptimizer>();
+                     result->optimizer = MakeOptimizer(inputs->first, inputs->second);
+                     return result;
+                   }});
   return created;
 }
 
@@ -367,6 +425,15 @@ WorkDecision Scheduler::Issue(StudyRuntime* runtime, const std::string& agent_id
   if (runtime->row.state == storage::StudyState::kCompleted) {
     decision.status = WorkStatus::kStudyComplete;
     decision.reason = "study '" + runtime->row.name + "' is complete";
+    return decision;
+  }
+  if (runtime->building) {
+    decision.status = WorkStatus::kWait;
+    decision.reason = "study '" + runtime->row.name + "' is fitting its prior; trials start when it is done";
+    return decision;
+  }
+  if (!runtime->build_error.empty()) {
+    decision.reason = "study '" + runtime->row.name + "' has no model: " + runtime->build_error;
     return decision;
   }
   if (runtime->row.stopped) {

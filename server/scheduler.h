@@ -8,6 +8,9 @@
 // the ModelWorker given to UseModelWorker, and PollModelWork installs what it finished, recording the step
 // of the study's ask/tell clock at which it did (ServerStore::RecordModelUpdate) so that a replay installs
 // it at the same place. Without a worker the job runs at once, inside the call that made it due.
+// With a worker, a new study with a prior is also built there (the prior fit): until it is, agents are
+// told to wait and gaits cannot be queued or told (Unavailable). Its prior is read and summarised first,
+// so a prior that cannot serve is refused by CreateStudy as before. A restart builds studies at once.
 //
 // A ucl study's posterior is stored as a snapshot (ServerStore::StorePosterior) when the study is created
 // and after every result told to its optimiser, for `gaitopt posterior`; the snapshots are a view, never
@@ -124,9 +127,13 @@ class Scheduler {
     std::deque<storage::TrialRow> retry_queue;  // abandoned trials whose point has not been reissued
     std::deque<storage::QueuedGait> queued;     // gaits a person queued, not yet issued
     std::uint64_t generation = 0;  // counts optimiser instances: a model job of an older one is dropped
+    bool building = false;         // its optimiser is being built on the model worker
+    std::string build_error;       // why that build failed: the study cannot run
   };
 
   Status Replay(StudyRuntime* runtime, const std::vector<storage::TrialRow>& trials);
+  // Installs an optimiser built on the worker (or records why it could not be built).
+  void InstallBuilt(StudyRuntime* runtime, ModelWorker::Finished& finished, std::int64_t now_unix_ms);
   // Submits the study's model job now due, if any (or, without a worker, runs and installs it).
   void ScheduleModelWork(StudyRuntime* runtime, std::int64_t now_unix_ms);
   // Records the update's step and installs it; a failure to record drops it (the job is taken again).

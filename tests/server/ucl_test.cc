@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 #include <numbers>
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <set>
@@ -671,9 +672,11 @@ class UclStudyTest : public ::testing::Test {
     return server;
   }
 
-  // A database with the completed grid prior "sim" (every arm twice) and the ucl study "ucl" over it.
-  Server NewServer(const std::string& file) {
+  // A database with the completed grid prior "sim" (every arm twice) and the ucl study "ucl" over it
+  // (unless with_study is false). With `worker`, the scheduler runs its model work there.
+  Server NewServer(const std::string& file, ModelWorker* worker = nullptr, bool with_study = true) {
     Server server = Open(file);
+    server.scheduler->UseModelWorker(worker);
     json prior = UclStudy("sim");
     prior["algorithm"] = {{"name", "grid"}, {"repeats", 2}};
     prior.erase("budget");
@@ -684,6 +687,7 @@ class UclStudyTest : public ::testing::Test {
       if (work.status != WorkStatus::kRun) break;
       EXPECT_TRUE(server.scheduler->SubmitResult(ResultFor(*work.config, *work.trial), kStart_ms).accepted);
     }
+    if (!with_study) return server;
     Result<storage::StudyRow> created = server.scheduler->CreateStudy(UclStudy("ucl", "sim").dump(), kStart_ms);
     EXPECT_TRUE(created.ok()) << created.message();
     return server;
@@ -788,6 +792,36 @@ TEST_F(UclStudyTest, UpdatesFromTheModelWorkerAreReplayedWhereTheyWereInstalled)
   ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();
   EXPECT_EQ(a->at("arms").dump(), b->at("arms").dump());
   EXPECT_EQ(a->at("hyperparameters").dump(), b->at("hyperparameters").dump());
+}
+
+// With a model worker, a study with a prior is built there: the create answers at once, agents wait until
+// the fit is done and then run, and the study is the one built inline.
+TEST_F(UclStudyTest, WithAModelWorkerTheNewStudysPriorIsFittedOffTheLoopWhileAgentsWait) {
+  ModelWorker worker;
+  Server server = NewServer("built.db", &worker, false);
+  Server inline_built = NewServer("inline.db");
+  ASSERT_TRUE(server.scheduler && inline_built.scheduler);
+  Result<storage::StudyRow> created = server.scheduler->CreateStudy(UclStudy("ucl", "sim").dump(), kStart_ms);
+  ASSERT_TRUE(created.ok()) << created.message();
+  const WorkDecision waiting = server.scheduler->RequestWork("sim-a", "ucl", 1, kStart_ms);
+  // (On a fast machine the fit may already be done; it is not installed until the loop polls.)
+  EXPECT_EQ(waiting.status, WorkStatus::kWait);
+  EXPECT_EQ(waiting.reason, "study 'ucl' is fitting its prior; trials start when it is done");
+  Result<storage::TrialRow> told = server.scheduler->TellResult("ucl", {{"duty", 0.5}, {"sweep_rad", 1.0}}, -9.0,
+                                                                std::nullopt, "cli", kStart_ms);
+  ASSERT_FALSE(told.ok());
+  EXPECT_EQ(told.status().code(), StatusCode::kUnavailable) << told.message();
+  for (int i = 0; i < 2000 && server.scheduler->PollModelWork(kStart_ms) == 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const storage::TrialRow first = MustRun(server.scheduler.get(), "sim-a", 2);
+  EXPECT_EQ(first.parameters, MustRun(inline_built.scheduler.get(), "sim-a", 1).parameters);
+  Result<std::vector<storage::EventRow>> events = server.store->Events(std::nullopt);
+  ASSERT_TRUE(events.ok());
+  EXPECT_TRUE(std::any_of(events->begin(), events->end(), [](const auto& e) { return e.kind == "model_built"; }));
+  // A prior that cannot serve (here, one still running) is still refused by the create itself.
+  json unusable = UclStudy("ucl-2", "ucl");
+  EXPECT_FALSE(server.scheduler->CreateStudy(unusable.dump(), kStart_ms).ok());
+  server.scheduler->UseModelWorker(nullptr);
 }
 
 TEST_F(UclStudyTest, EveryResultStoresASnapshotThatPosteriorAndBestRead) {
