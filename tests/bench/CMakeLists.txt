@@ -55,3 +55,7 @@ set_tests_properties(bench.bo_suite_quick PROPERTIES TIMEOUT 180 LABELS integrat
 # scikit-learn refit on the same data.
 add_executable(ucl_bench ucl_bench.cc)
 target_link_libraries(ucl_bench PRIVATE gaitopt_server_core CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# Canned-result agents in one process for the server's ingest and round-trip benchmarks (server_load.py).
+add_executable(load_agents load_agents.cc)
+target_link_libraries(load_agents PRIVATE gaitopt_wire gaitopt_program CLI11::CLI11 nlohmann_json::nlohmann_json)
