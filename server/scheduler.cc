@@ -373,15 +373,10 @@ Result<storage::StudyRow> Scheduler::CreateStudy(const std::string& study_json, 
 }
 
 Result<int> Scheduler::CountOutstanding(const StudyRuntime& runtime, int* completed) {
-  Result<std::vector<TrialRow>> trials = store_->TrialsOfStudy(runtime.row.id);
-  if (!trials.ok()) return trials.status();
-  int issued = 0;
-  *completed = 0;
-  for (const TrialRow& trial : *trials) {
-    if (trial.state == TrialState::kIssued) ++issued;
-    if (trial.state == TrialState::kCompleted) ++*completed;
-  }
-  return issued;
+  Result<storage::ServerStore::TrialCounts> counts = store_->CountTrials(runtime.row.id);
+  if (!counts.ok()) return counts.status();
+  *completed = counts->completed;
+  return counts->issued;
 }
 
 WorkDecision Scheduler::RequestWork(const std::string& agent_id, const std::string& study, std::int64_t request_seq,

@@ -199,6 +199,13 @@ class ServerStore {
   // before the assignment is sent.
   Result<TrialRow> InsertIssuedTrial(const NewTrial& trial);
   Result<std::vector<TrialRow>> TrialsOfStudy(std::int64_t study_id);
+  // How many of the study's trials are issued (running) and completed, counted by SQLite (an issue
+  // decision needs only these, not every row).
+  struct TrialCounts {
+    int issued = 0;
+    int completed = 0;
+  };
+  Result<TrialCounts> CountTrials(std::int64_t study_id);
   Result<std::optional<TrialRow>> FindTrial(std::int64_t trial_id);
   Result<std::optional<TrialRow>> FindTrialForRequest(const std::string& agent_id, std::int64_t request_seq);
   Result<std::vector<TrialRow>> IssuedTrials();  // every study

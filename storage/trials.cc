@@ -109,6 +109,18 @@ Result<std::vector<TrialRow>> ServerStore::TrialsOfStudy(std::int64_t study_id) 
   return detail::QueryAll(*query, detail::ReadTrial);
 }
 
+Result<ServerStore::TrialCounts> ServerStore::CountTrials(std::int64_t study_id) {
+  Result<Statement*> query = db_->Bound(
+      "SELECT COALESCE(SUM(state = 'issued'), 0), COALESCE(SUM(state = 'completed'), 0) FROM trials WHERE study_id = ?",
+      study_id);
+  if (!query.ok()) return query.status();
+  Result<std::optional<TrialCounts>> counts = detail::QueryOne(*query, [](const Statement& row) -> Result<TrialCounts> {
+    return TrialCounts{static_cast<int>(row.Int(0)), static_cast<int>(row.Int(1))};
+  });
+  if (!counts.ok()) return counts.status();
+  return counts->value_or(TrialCounts{});
+}
+
 Result<std::optional<TrialRow>> ServerStore::FindTrial(std::int64_t trial_id) {
   Result<Statement*> query = db_->Bound(kSelectTrials + "WHERE id = ?", trial_id);
   if (!query.ok()) return query.status();
