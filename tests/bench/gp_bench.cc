@@ -12,8 +12,9 @@
 //                computes the deferred rows every kLazyDeferredRows trials
 //   rebuild      GridPosterior::ObserveBatch of the one new trial, which recomputes L, V, mean and
 //                variance from scratch (O(n^2·M)), then VarianceGivenPending
-//   refit        rebuild after a MAP refit of the hyper-parameters (five starts, as ucl refits after every
-//                result): the path of ucl's default model, with the fit's and the rebuild's times apart
+//   refit        the incremental update, then a MAP refit of the hyper-parameters (five starts, as ucl refits
+//                after every result) and the rebuild under them: the path of ucl's default model (on the
+//                server's model worker), with the fit's and the rebuild's times apart
 //   predict      the textbook dense way: Predict over the whole grid for mean and variance, and again with
 //                the pending arms added for the pending variance (O(n^2·M) twice)
 // The anchor, in the same run: scikit-learn's GaussianProcessRegressor with the same kernel fixed, fitted on
@@ -234,7 +235,7 @@ std::vector<double> RunMethod(const std::string& method, const Config& config, c
       continue;
     }
     gaitopt::Status status =
-        method == "incremental" ? posterior.Observe(o.arm, o.y, o.noise_multiplier) : posterior.ObserveBatch({o});
+        method == "incremental" || refit ? posterior.Observe(o.arm, o.y, o.noise_multiplier) : posterior.ObserveBatch({o});
     if (!status.ok()) throw std::runtime_error("observe failed: " + status.message());
     if (refit) {
       const Clock::time_point fit_start = Clock::now();

@@ -100,6 +100,9 @@ int main(int argc, char** argv) {
   app.add_option("--seconds", seconds, "measured time after every agent's warm-up trial")->check(CLI::PositiveNumber);
   app.add_option("--timeout", timeout_s, "give up when the warm-up takes longer than this, s")->check(CLI::PositiveNumber);
   app.add_option("--prefix", prefix, "agent ids are PREFIX-1, PREFIX-2, ...");
+  int stop_after = 0;
+  app.add_option("--stop-after", stop_after, "stop once this many results are acknowledged in all (0: run --seconds)")
+      ->check(CLI::NonNegativeNumber);
   if (const int exit = program::ParseCommandLine(app, argc, argv); exit >= 0) return exit;
 
   std::unique_ptr<wire::Participant> participant;
@@ -129,6 +132,9 @@ int main(int argc, char** argv) {
   while (true) {
     const Clock::time_point now = Clock::now();
     if (measuring_since && MillisecondsBetween(*measuring_since, now) >= seconds * 1000.0) break;
+    int acknowledged = 0;
+    for (const auto& agent : agents) acknowledged += agent->completed;
+    if (stop_after > 0 && acknowledged >= stop_after) break;
     // A study that completed (its budget spent) ends the run early.
     if (std::all_of(agents.begin(), agents.end(), [](const auto& a) {
           return a->state == Agent::State::kDone || a->state == Agent::State::kHolding;
@@ -210,6 +216,7 @@ int main(int argc, char** argv) {
         std::all_of(agents.begin(), agents.end(), [](const auto& a) { return a->completed >= 1; }))
       measuring_since = Clock::now();
   }
+  if (!measuring_since && stop_after > 0) measuring_since = Clock::now();
   if (!measuring_since) {
     std::cerr << "load_agents: the study completed during the warm-up\n";
     return 1;

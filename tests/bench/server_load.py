@@ -19,7 +19,8 @@ round_trip   A ucl study of M = 8000 arms (20^3) and one of M = 100 000 (20 x 20
 Everything is on loopback (deploy/dds/loopback.xml) on --domain (default 171), and every process started
 is stopped. JSON on stdout, progress on stderr. Targets (issue 14): ingest >= 1000 trials/s at 16 agents and
 no drop beyond 20 % from 1 to 64; round trip p50 <= 1 ms and p99 <= 5 ms at M = 8000, p99 <= 20 ms at
-M = 100 000.
+M = 100 000; memory (ten ucl studies of 100 000 arms open at once, each with --memory-trials results, 100 by
+default) at most 1 GiB of server RSS.
 """
 import argparse
 import json
@@ -62,21 +63,27 @@ def fresh_cluster(args, label):
     return cluster
 
 
+def measure(args, label, study_document, mode, agents, hold):
+    """One load_agents run on a fresh server and database; its row with the server's peak RSS."""
+    cluster = fresh_cluster(args, label)
+    try:
+        cluster.create_study(study_document)
+        row = run_load(cluster, study_document["name"], mode, agents, hold, args.seconds)
+        row["server_peak_rss_bytes"] = peak_rss_bytes(cluster.server.pid)
+        return row
+    finally:
+        cluster.stop_all()
+
+
 def ingest(args):
     rows = []
     space = [{"name": "duty", "lower": 0.2, "upper": 0.8, "steps": 13},
              {"name": "sweep_rad", "lower": 0.3, "upper": 2.5, "steps": 12}]
     for agents in args.agents:
-        cluster = fresh_cluster(args, f"ingest-{agents}")
-        try:
-            cluster.create_study(study(f"ingest{agents}", space, {"name": "random", "seed": 1}, 100_000))
-            row = run_load(cluster, f"ingest{agents}", "ingest", agents, 0, args.seconds)
-            row["server_peak_rss_bytes"] = peak_rss_bytes(cluster.server.pid)
-            rows.append(row)
-            print(f"server_load: ingest {agents} agents: {row['trials_per_s']:.0f} trials/s, "
-                  f"ack p50 {row['result_to_ack_ms']['p50']:.2f} ms", file=sys.stderr)
-        finally:
-            cluster.stop_all()
+        document = study(f"ingest{agents}", space, {"name": "random", "seed": 1}, 100_000)
+        rows.append(measure(args, f"ingest-{agents}", document, "ingest", agents, 0))
+        print(f"server_load: ingest {agents} agents: {rows[-1]['trials_per_s']:.0f} trials/s, "
+              f"ack p50 {rows[-1]['result_to_ack_ms']['p50']:.2f} ms", file=sys.stderr)
     return rows
 
 
@@ -87,18 +94,38 @@ def round_trip(args):
                       ("frequency_hz", 2.0, 4.0, 10)]}
     for arms in args.arms:
         space = [{"name": n, "lower": lo, "upper": hi, "steps": steps} for n, lo, hi, steps in grids[arms]]
-        cluster = fresh_cluster(args, f"round-{arms}")
-        try:
-            cluster.create_study(study(f"round{arms}", space, {"name": "ucl", "seed": 1}, args.round_trip_budget))
-            row = run_load(cluster, f"round{arms}", "round_trip", 1, 4, args.seconds)
-            row["arms"] = arms
-            row["server_peak_rss_bytes"] = peak_rss_bytes(cluster.server.pid)
-            rows.append(row)
-            print(f"server_load: round trip M={arms}: p50 {row['request_to_assignment_ms']['p50']:.2f} ms, "
-                  f"p99 {row['request_to_assignment_ms']['p99']:.2f} ms", file=sys.stderr)
-        finally:
-            cluster.stop_all()
+        document = study(f"round{arms}", space, {"name": "ucl", "seed": 1}, args.round_trip_budget)
+        rows.append(measure(args, f"round-{arms}", document, "round_trip", 1, 4))
+        rows[-1]["arms"] = arms
+        latency = rows[-1]["request_to_assignment_ms"]
+        print(f"server_load: round trip M={arms}: p50 {latency['p50']:.2f} ms, p99 {latency['p99']:.2f} ms",
+              file=sys.stderr)
     return rows
+
+
+def memory(args):
+    """Ten ucl studies of 100 000 arms open at once on one server, each with --memory-trials results."""
+    grid = [("duty", 0.2, 0.8, 20), ("sweep_rad", 0.3, 2.5, 20), ("offset_rad", -0.5, 0.5, 25),
+            ("frequency_hz", 2.0, 4.0, 10)]
+    space = [{"name": n, "lower": lo, "upper": hi, "steps": steps} for n, lo, hi, steps in grid]
+    cluster = fresh_cluster(args, "memory")
+    try:
+        for index in range(10):
+            name = f"memory{index}"
+            # The budget leaves the study running (open) after its trials: one more than are run.
+            cluster.create_study(study(name, space, {"name": "ucl", "seed": index + 1}, args.memory_trials + 1))
+            argv = [cluster.binary("tests/bench/load_agents"), "--study", name, "--agents", "1", "--seconds", "600",
+                    "--prefix", f"{name}-agent", "--stop-after", str(args.memory_trials)]
+            subprocess.run(argv, env=cluster.env, capture_output=True, text=True, timeout=900, check=True)
+            print(f"server_load: memory: study {index + 1} of 10 has {args.memory_trials} results", file=sys.stderr)
+        time.sleep(2)  # the last model updates land
+        with open(f"/proc/{cluster.server.pid}/status") as f:
+            status = {line.split(":")[0]: int(line.split()[1]) * 1024 for line in f if line.startswith(("VmRSS", "VmHWM"))}
+        return {"studies": 10, "arms": 100000, "results_per_study": args.memory_trials,
+                "server_rss_bytes": status.get("VmRSS"), "server_peak_rss_bytes": status.get("VmHWM"),
+                "limit_bytes": 1 << 30}
+    finally:
+        cluster.stop_all()
 
 
 def optuna_anchor(args):
@@ -120,7 +147,8 @@ def main():
     parser.add_argument("--arms", type=int, nargs="+", default=[8000, 100000], choices=[8000, 100000])
     parser.add_argument("--round-trip-budget", type=int, default=124,
                         help="the round-trip studies' budget: the answering agent's trials end there, at n = budget - 4")
-    parser.add_argument("--skip", nargs="*", default=[], choices=["ingest", "round_trip", "optuna"])
+    parser.add_argument("--memory-trials", type=int, default=100, help="results per study of the memory benchmark")
+    parser.add_argument("--skip", nargs="*", default=[], choices=["ingest", "round_trip", "optuna", "memory"])
     args = parser.parse_args()
     args.bindir, args.srcdir = os.path.abspath(args.bindir), os.path.abspath(args.srcdir)
     report = {"benchmark": "server_load", "uptime": open("/proc/loadavg").read().split()[:3]}
@@ -134,6 +162,8 @@ def main():
             ours["over_optuna"] = ours["trials_per_s"] / theirs["trials_per_s"]
     if "round_trip" not in args.skip:
         report["round_trip"] = round_trip(args)
+    if "memory" not in args.skip:
+        report["memory"] = memory(args)
     targets = {}
     rates = {row["agents"]: row["trials_per_s"] for row in report.get("ingest", [])}
     if 16 in rates:
@@ -148,6 +178,9 @@ def main():
                                           "met": latency["p50"] <= 1.0 and latency["p99"] <= 5.0}
         else:
             targets["round_trip_100000"] = {"p99": latency["p99"], "met": latency["p99"] <= 20.0}
+    if "memory" in report:
+        peak = report["memory"]["server_peak_rss_bytes"]
+        targets["memory_10_studies_of_100000_arms"] = {"peak_rss_bytes": peak, "limit": 1 << 30, "met": peak <= 1 << 30}
     report["targets"] = targets
     report["uptime_after"] = open("/proc/loadavg").read().split()[:3]
     print(json.dumps(report, indent=1))

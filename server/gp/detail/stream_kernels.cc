@@ -61,14 +61,10 @@ using Index = std::ptrdiff_t;
 
 // Four doubles as one value: GCC's and clang's vector extension, which compiles to one AVX2 register in
 // the AVX2 build and to two SSE2 registers in the baseline one.
-typedef double Quad __attribute__((vector_size(32), aligned(8)));
+typedef double Quad __attribute__((vector_size(32), aligned(8), may_alias));
 
-[[gnu::always_inline]] inline Quad LoadQuad(const double* at) {
-  Quad value;
-  __builtin_memcpy(&value, at, sizeof value);
-  return value;
-}
-[[gnu::always_inline]] inline void StoreQuad(double* at, const Quad& value) { __builtin_memcpy(at, &value, sizeof value); }
+[[gnu::always_inline]] inline Quad LoadQuad(const double* at) { return *reinterpret_cast<const Quad*>(at); }
+[[gnu::always_inline]] inline void StoreQuad(double* at, const Quad& value) { *reinterpret_cast<Quad*>(at) = value; }
 
 constexpr Index kPanel = 4;  // output columns per panel
 
@@ -208,15 +204,14 @@ extern "C" [[gnu::target("avx2")]] Quad _ZGVdN4v_exp(Quad x);
   for (; i + 4 <= count; i += 4) {
     Quad sum = {0.0, 0.0, 0.0, 0.0};
     for (Index d = 0; d < dims; ++d) {
-      Quad difference;  // (memcpy here, not LoadQuad: clang wants a function passing an AVX vector to have AVX)
-      __builtin_memcpy(&difference, grid + d * stride + begin + i, sizeof difference);
-      difference -= x[d];
+      // A direct load (Quad may alias doubles), not LoadQuad: clang wants every function that passes an AVX
+      // vector to have AVX, and a copy through memory stalls the loop on store forwarding.
+      const Quad difference = *reinterpret_cast<const Quad*>(grid + d * stride + begin + i) - x[d];
       sum += difference * difference;
     }
     Quad r;
     for (int lane = 0; lane < 4; ++lane) r[lane] = __builtin_sqrt(sum[lane]);
-    const Quad kernel = signal_variance * (1.0 + r + r * r * third) * _ZGVdN4v_exp(-r);
-    __builtin_memcpy(out + i, &kernel, sizeof kernel);
+    *reinterpret_cast<Quad*>(out + i) = signal_variance * (1.0 + r + r * r * third) * _ZGVdN4v_exp(-r);
   }
   for (; i < count; ++i) {
     double sum = 0.0;
