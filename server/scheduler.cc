@@ -166,7 +166,8 @@ Status Scheduler::Replay(StudyRuntime* runtime, const std::vector<TrialRow>& tri
 std::unique_ptr<Scheduler::StudyRuntime> Scheduler::NewRuntime(const storage::StudyRow& row, const StudyConfig& config,
                                                                std::unique_ptr<Optimizer> optimizer) {
   if (optimizer) optimizer->SetBackgroundModel(row.background_models);
-  auto runtime = std::make_unique<StudyRuntime>(StudyRuntime{row, config, std::move(optimizer), {}, {}, ++generations_, false, ""});
+  auto runtime = std::make_unique<StudyRuntime>(StudyRuntime{row, config, std::move(optimizer), {}, {}, ++generations_, false, "",
+                                                                std::numeric_limits<std::int64_t>::min() / 2, false});
   return runtime;
 }
 
@@ -272,8 +273,21 @@ void Scheduler::InstallBuilt(StudyRuntime* runtime, ModelWorker::Finished& finis
   (void)store_->RecordEvent({0, now_unix_ms, runtime->row.id, std::nullopt, "", "model_build_failed", runtime->build_error});
 }
 
-void Scheduler::SnapshotPosterior(const StudyRuntime& runtime, std::int64_t now_unix_ms) {
+void Scheduler::FlushSnapshots(std::int64_t now_unix_ms) {
+  for (auto& [name, runtime] : studies_)
+    if (runtime->snapshot_due && now_unix_ms - runtime->snapshot_at_ms >= snapshot_interval_ms_)
+      SnapshotPosterior(*runtime, now_unix_ms);
+}
+
+void Scheduler::SnapshotPosterior(StudyRuntime& runtime, std::int64_t now_unix_ms) {
   if (!runtime.optimizer) return;
+  if (runtime.row.state != storage::StudyState::kCompleted && snapshot_interval_ms_ > 0 &&
+      now_unix_ms - runtime.snapshot_at_ms < snapshot_interval_ms_) {
+    runtime.snapshot_due = true;  // FlushSnapshots stores it once the interval has passed
+    return;
+  }
+  runtime.snapshot_at_ms = now_unix_ms;
+  runtime.snapshot_due = false;
   std::optional<ModelSnapshot> snapshot = runtime.optimizer->Snapshot();
   if (!snapshot) return;
   storage::PosteriorRow row{runtime.row.id, snapshot->observation_count, std::move(snapshot->hyperparameters_json),
@@ -652,8 +666,8 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   if (trial.source == storage::TrialSource::kOptimizer) runtime->optimizer->Tell(trial.parameters, metrics.cost);
   else runtime->optimizer->Observe(trial.parameters, metrics.cost);
   ScheduleModelWork(runtime, now_unix_ms);
-  SnapshotPosterior(*runtime, now_unix_ms);
   if (*completed) runtime->row.state = storage::StudyState::kCompleted;
+  SnapshotPosterior(*runtime, now_unix_ms);
   ResultDecision accepted{true, false, "", *completed, false, std::nullopt};
   accepted.cost = metrics.cost;
   return accepted;
@@ -922,8 +936,8 @@ Result<storage::TrialRow> Scheduler::TellResult(const std::string& name, const n
   if (!stored.ok()) return stored.status();
   runtime->optimizer->Observe(point, cost);
   ScheduleModelWork(runtime, now_unix_ms);
-  SnapshotPosterior(*runtime, now_unix_ms);
   if (stored->second) runtime->row.state = storage::StudyState::kCompleted;
+  SnapshotPosterior(*runtime, now_unix_ms);
   return stored->first;
 }
 

@@ -13,7 +13,8 @@
 // so a prior that cannot serve is refused by CreateStudy as before. A restart builds studies at once.
 //
 // A ucl study's posterior is stored as a snapshot (ServerStore::StorePosterior) when the study is created
-// and after every result told to its optimiser, for `gaitopt posterior`; the snapshots are a view, never
+// and after every result told to its optimiser and every model update installed (at most once per
+// snapshot interval, SetSnapshotInterval), for `gaitopt posterior`; the snapshots are a view, never
 // an input: a restart rebuilds the optimiser by replay.
 //
 // It knows nothing of DDS: the service turns wire messages into these calls, which makes the rules
@@ -22,6 +23,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <memory>
@@ -113,6 +115,13 @@ class Scheduler {
   // Installs every model update the worker has finished (and stores the study's snapshot after it), then
   // submits the next update due. Returns how many it installed.
   int PollModelWork(std::int64_t now_unix_ms);
+  // Snapshots of a running study are stored at most once per `interval_ms` (0, the default: after every
+  // change); a change within the interval is stored by FlushSnapshots once it has passed, and a study that
+  // completes is stored at once. The service uses kServiceSnapshotIntervalMs: at M = 100 000 arms a
+  // snapshot is 3.2 MB written on the loop.
+  void SetSnapshotInterval(std::int64_t interval_ms) { snapshot_interval_ms_ = interval_ms; }
+  static constexpr std::int64_t kServiceSnapshotIntervalMs = 1000;
+  void FlushSnapshots(std::int64_t now_unix_ms);
 
   // The config of a study loaded or created by this scheduler, or nullptr.
   const StudyConfig* FindConfig(const std::string& study) const;
@@ -129,6 +138,8 @@ class Scheduler {
     std::uint64_t generation = 0;  // counts optimiser instances: a model job of an older one is dropped
     bool building = false;         // its optimiser is being built on the model worker
     std::string build_error;       // why that build failed: the study cannot run
+    std::int64_t snapshot_at_ms = std::numeric_limits<std::int64_t>::min() / 2;  // its last snapshot's time
+    bool snapshot_due = false;     // a newer state waits for the snapshot interval (FlushSnapshots)
   };
 
   Status Replay(StudyRuntime* runtime, const std::vector<storage::TrialRow>& trials);
@@ -148,7 +159,7 @@ class Scheduler {
                                            std::unique_ptr<Optimizer> optimizer);
   // Stores the optimiser's model snapshot (nothing for optimisers without a model). A failure is logged
   // as an event: the snapshot is a view and the trial is already stored.
-  void SnapshotPosterior(const StudyRuntime& runtime, std::int64_t now_unix_ms);
+  void SnapshotPosterior(StudyRuntime& runtime, std::int64_t now_unix_ms);
   // The prior study's completed trials in `config`'s space order. The prior must be a completed study
   // over the same parameters, so the optimiser built from it is the same on every replay.
   Result<PriorData> LoadPrior(const StudyConfig& config);
@@ -185,6 +196,7 @@ class Scheduler {
 
   storage::ServerStore* store_;
   ModelWorker* worker_ = nullptr;
+  std::int64_t snapshot_interval_ms_ = 0;
   std::uint64_t generations_ = 0;
   std::map<std::string, std::unique_ptr<StudyRuntime>> studies_;
   // Trials whose result arrived but could not be stored yet (retry_later), with when it last arrived:

@@ -96,6 +96,7 @@ Service::Service(DatabaseLock lock, std::unique_ptr<storage::ServerStore> store,
       waitset_(participant_),
       model_worker_([this] { waitset_.Wake(); }) {
   scheduler_.UseModelWorker(&model_worker_);
+  scheduler_.SetSnapshotInterval(Scheduler::kServiceSnapshotIntervalMs);
   waitset_.Attach(status_reader_.condition());
   waitset_.Attach(work_reader_.condition());
   waitset_.Attach(result_reader_.condition());
@@ -148,7 +149,10 @@ void Service::Run(const std::atomic<bool>& stop) {
     Guarded("control request", [this] { OnControl(); });
     Guarded("trial result", [this] { OnResults(); });  // before requests: a result frees budget
     Guarded("work request", [this] { OnWorkRequests(); });
-    Guarded("model update", [this] { scheduler_.PollModelWork(NowUnixMs()); });
+    Guarded("model update", [this] {
+      scheduler_.PollModelWork(NowUnixMs());
+      scheduler_.FlushSnapshots(NowUnixMs());
+    });
     if (std::chrono::steady_clock::now() >= next_lease_check) {
       Guarded("server presence", [this] { OnServerPresence(); });
       for (std::int64_t trial_id : scheduler_.ExpireLeases(NowUnixMs()))

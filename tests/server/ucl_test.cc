@@ -824,6 +824,31 @@ TEST_F(UclStudyTest, WithAModelWorkerTheNewStudysPriorIsFittedOffTheLoopWhileAge
   server.scheduler->UseModelWorker(nullptr);
 }
 
+// With a snapshot interval, results within it leave the stored snapshot as it was until FlushSnapshots
+// runs after the interval; the result that completes the study is stored at once.
+TEST_F(UclStudyTest, ASnapshotIntervalStoresTheNewestStateOncePerIntervalAndAtCompletion) {
+  Server server = NewServer("interval.db");
+  ASSERT_TRUE(server.scheduler);
+  server.scheduler->SetSnapshotInterval(1000);
+  const auto stored_count = [&] {
+    return query::AnswerQuery(server.store.get(), "posterior", R"({"name": "ucl"})").value().at("trial_count").get<int>();
+  };
+  // The study's first snapshot was stored at its creation; three results at the same instant wait.
+  Drive(server.scheduler.get(), 2, 1);
+  EXPECT_EQ(stored_count(), 0);
+  server.scheduler->FlushSnapshots(kStart_ms + 999);
+  EXPECT_EQ(stored_count(), 0);
+  server.scheduler->FlushSnapshots(kStart_ms + 1000);
+  EXPECT_EQ(stored_count(), 3);
+  server.scheduler->FlushSnapshots(kStart_ms + 5000);  // nothing newer: nothing stored
+  EXPECT_EQ(stored_count(), 3);
+  // The rest of the budget of 12 at the same instant: the completing result is stored at once.
+  std::int64_t seq = 10;
+  MustComplete(server.scheduler.get(), MustRun(server.scheduler.get(), "sim-b", 2));  // b's pending trial
+  for (int done = 4; done < 12; ++done) MustComplete(server.scheduler.get(), MustRun(server.scheduler.get(), "sim-a", ++seq));
+  EXPECT_EQ(stored_count(), 12);
+}
+
 TEST_F(UclStudyTest, EveryResultStoresASnapshotThatPosteriorAndBestRead) {
   Server server = NewServer("snapshots.db");
   ASSERT_TRUE(server.scheduler);
