@@ -23,7 +23,7 @@ namespace detail {
 class Database;
 }
 
-inline constexpr int kSchemaVersion = 6;
+inline constexpr int kSchemaVersion = 7;
 
 enum class TrialState { kIssued, kCompleted, kFailed, kAbandoned };
 const char* TrialStateName(TrialState state);  // "issued", "completed", "failed", "abandoned"
@@ -199,8 +199,8 @@ class ServerStore {
   // before the assignment is sent.
   Result<TrialRow> InsertIssuedTrial(const NewTrial& trial);
   Result<std::vector<TrialRow>> TrialsOfStudy(std::int64_t study_id);
-  // How many of the study's trials are issued (running) and completed, counted by SQLite (an issue
-  // decision needs only these, not every row).
+  // How many of the study's trials are issued (running) and completed: two columns of the study's row
+  // that triggers keep (schema v7), so an issue decision reads neither the trials nor counts them.
   struct TrialCounts {
     int issued = 0;
     int completed = 0;

@@ -111,7 +111,7 @@ Result<std::vector<TrialRow>> ServerStore::TrialsOfStudy(std::int64_t study_id) 
 
 Result<ServerStore::TrialCounts> ServerStore::CountTrials(std::int64_t study_id) {
   Result<Statement*> query = db_->Bound(
-      "SELECT COALESCE(SUM(state = 'issued'), 0), COALESCE(SUM(state = 'completed'), 0) FROM trials WHERE study_id = ?",
+      "SELECT issued_trials, completed_trials FROM studies WHERE id = ?",
       study_id);
   if (!query.ok()) return query.status();
   Result<std::optional<TrialCounts>> counts = detail::QueryOne(*query, [](const Statement& row) -> Result<TrialCounts> {
@@ -184,7 +184,7 @@ Result<bool> ServerStore::CompleteTrial(std::int64_t trial_id, const TrialMetric
 Result<bool> ServerStore::CompleteStudyAtBudget(std::int64_t study_id, std::int64_t now_unix_ms) {
   if (Status ran = db_->Run(
           "UPDATE studies SET state = 'completed', completed_unix_ms = ?1 WHERE id = ?2 AND state = 'running' AND "
-          "budget <= (SELECT COUNT(*) FROM trials WHERE study_id = ?2 AND state = 'completed')",
+          "budget <= completed_trials",
           now_unix_ms, study_id);
       !ran.ok())
     return ran;

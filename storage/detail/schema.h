@@ -138,6 +138,34 @@ CREATE TABLE model_updates (
   PRIMARY KEY (study_id, step)
 );
 )sql",
+    // v7: each study's count of issued and of completed trials, kept by triggers on every insert, state
+    // change and delete of a trial, so that an issue decision and the budget check read two columns
+    // instead of counting the study's trials.
+    R"sql(
+ALTER TABLE studies ADD COLUMN issued_trials INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE studies ADD COLUMN completed_trials INTEGER NOT NULL DEFAULT 0;
+UPDATE studies SET
+  issued_trials = (SELECT COUNT(*) FROM trials WHERE study_id = studies.id AND state = 'issued'),
+  completed_trials = (SELECT COUNT(*) FROM trials WHERE study_id = studies.id AND state = 'completed');
+CREATE TRIGGER trials_counted_on_insert AFTER INSERT ON trials BEGIN
+  UPDATE studies SET issued_trials = issued_trials + (NEW.state = 'issued'),
+                     completed_trials = completed_trials + (NEW.state = 'completed')
+  WHERE id = NEW.study_id;
+END;
+CREATE TRIGGER trials_counted_on_update AFTER UPDATE OF state, study_id ON trials BEGIN
+  UPDATE studies SET issued_trials = issued_trials - (OLD.state = 'issued'),
+                     completed_trials = completed_trials - (OLD.state = 'completed')
+  WHERE id = OLD.study_id;
+  UPDATE studies SET issued_trials = issued_trials + (NEW.state = 'issued'),
+                     completed_trials = completed_trials + (NEW.state = 'completed')
+  WHERE id = NEW.study_id;
+END;
+CREATE TRIGGER trials_counted_on_delete AFTER DELETE ON trials BEGIN
+  UPDATE studies SET issued_trials = issued_trials - (OLD.state = 'issued'),
+                     completed_trials = completed_trials - (OLD.state = 'completed')
+  WHERE id = OLD.study_id;
+END;
+)sql",
 };
 
 inline constexpr const char* kOutboxMigrations[] = {

@@ -132,6 +132,35 @@ TEST_P(ServerStoreTest, CompletingTheLastTrialOfTheBudgetCompletesTheStudy) {
   EXPECT_EQ((*reread)->state, StudyState::kCompleted);
 }
 
+// The counts an issue decision reads are kept by triggers; they follow every change of a trial's state,
+// in this study only, and a study's deletion.
+TEST_P(ServerStoreTest, TrialCountsFollowEveryStateChangeOfTheStudysTrials) {
+  const StudyRow study = MakeStudy("counted", 10);
+  const StudyRow other = MakeStudy("other", 10);
+  auto counts = [&](std::int64_t id) {
+    Result<ServerStore::TrialCounts> c = store_->CountTrials(id);
+    EXPECT_TRUE(c.ok()) << c.message();
+    return c.ok() ? std::pair{c->issued, c->completed} : std::pair{-1, -1};
+  };
+  EXPECT_EQ(counts(study.id), std::pair(0, 0));
+  const TrialRow a = Issue(study.id, "sim-a", 1), b = Issue(study.id, "sim-b", 1), c = Issue(study.id, "sim-c", 1);
+  Issue(other.id, "sim-d", 1);
+  EXPECT_EQ(counts(study.id), std::pair(3, 0));
+  EXPECT_EQ(counts(other.id), std::pair(1, 0));
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0};
+  ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
+  EXPECT_EQ(counts(study.id), std::pair(2, 1));
+  ASSERT_TRUE(store_->EndTrial(b.id, TrialState::kFailed, "fell over", 2100).ok());
+  ASSERT_TRUE(store_->EndTrial(c.id, TrialState::kAbandoned, "lease expired", 2200).ok());
+  EXPECT_EQ(counts(study.id), std::pair(0, 1));
+  // Refused changes leave the counts alone.
+  EXPECT_FALSE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2300).ok());
+  EXPECT_EQ(counts(study.id), std::pair(0, 1));
+  EXPECT_EQ(counts(other.id), std::pair(1, 0));
+  ASSERT_TRUE(store_->DeleteStudy(other.id, EventRow{0, 3000, std::nullopt, std::nullopt, "", "study_deleted", "other"}).ok());
+  EXPECT_EQ(counts(study.id), std::pair(0, 1));
+}
+
 TEST_P(ServerStoreTest, CompletedTrialStoresTraceAndMetricsAndCannotCompleteTwice) {
   const StudyRow study = MakeStudy("bound", 5);
   const TrialRow trial = Issue(study.id, "sim-a", 1);
@@ -282,6 +311,35 @@ TEST_P(ServerStoreFileTest, VersionOneDatabaseIsMigratedKeepingItsData) {
   Result<std::optional<CalibrationRow>> none = store_->LatestCalibration((*old)->id);
   ASSERT_TRUE(none.ok()) << none.message();
   EXPECT_FALSE(none->has_value());
+}
+
+// A database from before the trial counts (v6) gets them counted from its trials by the migration.
+TEST_P(ServerStoreFileTest, VersionSixDatabaseGetsItsTrialCountsOnMigration) {
+  const StudyRow study = MakeStudy("old", 10);
+  const TrialRow a = Issue(study.id, "sim-a", 1);
+  Issue(study.id, "sim-b", 1);
+  Issue(study.id, "sim-c", 1);
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0};
+  ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
+  store_.reset();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  // Back to version 6 as it was: no triggers, no count columns.
+  ASSERT_EQ(sqlite3_exec(db,
+                         "DROP TRIGGER trials_counted_on_insert; DROP TRIGGER trials_counted_on_update; "
+                         "DROP TRIGGER trials_counted_on_delete; ALTER TABLE studies DROP COLUMN issued_trials; "
+                         "ALTER TABLE studies DROP COLUMN completed_trials; PRAGMA user_version=6",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK)
+      << sqlite3_errmsg(db);
+  sqlite3_close(db);
+  store_ = Open();
+  ASSERT_NE(store_, nullptr);
+  EXPECT_EQ(store_->schema_version(), kSchemaVersion);
+  Result<ServerStore::TrialCounts> counts = store_->CountTrials(study.id);
+  ASSERT_TRUE(counts.ok()) << counts.message();
+  EXPECT_EQ(counts->issued, 2);
+  EXPECT_EQ(counts->completed, 1);
 }
 
 // A reader of a file no server has open creates nothing beside it (no -wal, no -shm), so it also works
