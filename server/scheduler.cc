@@ -393,6 +393,34 @@ Result<int> Scheduler::CountOutstanding(const StudyRuntime& runtime, int* comple
   return counts->issued;
 }
 
+void Scheduler::BeginGroup() {
+  group_studies_.clear();
+  group_ = std::make_unique<storage::ServerStore::Batch>(store_);
+  // Without the batch (another writer holds the file) every call commits its own changes, as outside one.
+  if (!group_->begun().ok()) group_.reset();
+}
+
+Status Scheduler::EndGroup(std::int64_t now_unix_ms) {
+  if (!group_) return Status::Ok();
+  Status committed = group_->Commit();
+  group_.reset();  // rolls back what a failed commit left
+  if (committed.ok()) return committed;
+  for (const std::string& name : group_studies_) {
+    StudyRuntime* runtime = Find(name);
+    if (runtime == nullptr || runtime->building) continue;
+    Status rebuilt = Refresh(runtime);
+    if (rebuilt.ok()) rebuilt = Rebuild(runtime);
+    // A study that cannot be read back now is rebuilt by the next call that needs its optimiser.
+    if (!rebuilt.ok()) runtime->optimizer.reset();
+    else ScheduleModelWork(runtime, now_unix_ms);
+  }
+  storage::EventRow event{0, now_unix_ms, std::nullopt, std::nullopt, "", "group_commit_failed",
+                          "nothing of " + std::to_string(group_studies_.size()) +
+                              " studies' last changes was stored; agents were told to try again: " + committed.message()};
+  (void)store_->RecordEvent(event);
+  return committed;
+}
+
 WorkDecision Scheduler::RequestWork(const std::string& agent_id, const std::string& study, std::int64_t request_seq,
                                     std::int64_t now_unix_ms) {
   WorkDecision decision;
@@ -401,6 +429,7 @@ WorkDecision Scheduler::RequestWork(const std::string& agent_id, const std::stri
     decision.reason = store_->NoStudyNamed(study).message();
     return decision;
   }
+  if (group_) group_studies_.insert(runtime->row.name);
   Result<std::optional<TrialRow>> earlier = store_->FindTrialForRequest(agent_id, request_seq);
   if (!earlier.ok()) {
     decision.reason = earlier.message();
@@ -612,6 +641,7 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   StudyRuntime* runtime = Find(result.study);
   if (runtime == nullptr || runtime->row.id != trial.study_id)
     return Reject(result, trial.study_id, "trial is not part of study '" + result.study + "'", now_unix_ms);
+  if (group_) group_studies_.insert(runtime->row.name);
   // Before anything is stored: the optimiser is replayed from the database, which must not yet hold this result.
   if (Status ready = EnsureOptimizer(runtime); !ready.ok())
     return Reject(result, trial.study_id, "cannot rebuild the study's optimiser: " + ready.message(), now_unix_ms);

@@ -28,6 +28,7 @@
 #include <nlohmann/json.hpp>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -108,6 +109,15 @@ class Scheduler {
   Result<storage::TrialRow> TellResult(const std::string& name, const nlohmann::json& gait, double cost,
                                        std::optional<double> speed_mps, const std::string& who,
                                        std::int64_t now_unix_ms);
+
+  // Group commit (storage::ServerStore::Batch): what every RequestWork and SubmitResult between
+  // BeginGroup and EndGroup stores is committed together, with one sync, by EndGroup; their decisions
+  // may be announced only after it returned Ok. When the commit fails the database holds none of the
+  // group's changes: every study the group touched is rebuilt from it (optimiser, retry queue, queued
+  // gaits, row) and EndGroup returns the failure, for the caller to tell the agents to try again. Other
+  // calls must not be made inside a group.
+  void BeginGroup();
+  Status EndGroup(std::int64_t now_unix_ms);
 
   // Runs model jobs on `worker` from now on (null: at once, on the caller's thread). The worker must
   // outlive the scheduler's use of it.
@@ -204,6 +214,8 @@ class Scheduler {
   // dead agent's deferred trial still runs out and is handed out again.
   static constexpr std::int64_t kDeferredHoldMs = 120'000;  // twice the agents' longest backoff
   std::map<std::int64_t, std::int64_t> results_waiting_;
+  std::unique_ptr<storage::ServerStore::Batch> group_;  // open between BeginGroup and EndGroup
+  std::set<std::string> group_studies_;                  // the studies the open group touched
 };
 
 }  // namespace gaitopt::server

@@ -147,8 +147,15 @@ void Service::Run(const std::atomic<bool>& stop) {
     // recorded, and the daemon goes on serving.
     Guarded("agent status", [this] { OnAgentStatus(); });
     Guarded("control request", [this] { OnControl(); });
-    Guarded("trial result", [this] { OnResults(); });  // before requests: a result frees budget
-    Guarded("work request", [this] { OnWorkRequests(); });
+    {
+      // One transaction and one sync for the round's results and requests (group commit).
+      Outgoing out;
+      scheduler_.BeginGroup();
+      Guarded("trial result", [this, &out] { OnResults(&out); });  // before requests: a result frees budget
+      Guarded("work request", [this, &out] { OnWorkRequests(&out); });
+      const Status committed = scheduler_.EndGroup(NowUnixMs());
+      Guarded("reply", [this, &out, &committed] { Send(&out, committed); });
+    }
     Guarded("model update", [this] {
       scheduler_.PollModelWork(NowUnixMs());
       scheduler_.FlushSnapshots(NowUnixMs());
@@ -230,7 +237,7 @@ bool Service::FromItsAgent(const char* what, const Result<std::string>& sender, 
   return false;
 }
 
-void Service::OnWorkRequests() {
+void Service::OnWorkRequests(Outgoing* out) {
   Result<std::vector<wire::Received<wire::WorkRequestMsg>>> samples = work_reader_.Take();
   if (!samples.ok()) return spdlog::error("{}", samples.message());
   for (const auto& sample : *samples) {
@@ -243,11 +250,11 @@ void Service::OnWorkRequests() {
     if (!FromItsAgent("work request", SendingAgent(work_reader_, sample), request.agent_id)) continue;
     WorkDecision decision = scheduler_.RequestWork(request.agent_id, request.study,
                                                    static_cast<std::int64_t>(request.request_seq), NowUnixMs());
-    SendAssignment(request, decision);
+    out->assignments.push_back(Assignment(request, decision));
   }
 }
 
-void Service::SendAssignment(const wire::WorkRequestMsg& request, const WorkDecision& decision) {
+wire::TrialAssignmentMsg Service::Assignment(const wire::WorkRequestMsg& request, const WorkDecision& decision) {
   wire::TrialAssignmentMsg assignment;
   assignment.agent_id = request.agent_id;
   assignment.request_seq = request.request_seq;
@@ -270,13 +277,11 @@ void Service::SendAssignment(const wire::WorkRequestMsg& request, const WorkDeci
     assignment.sample_rate_hz = config.trial.sample_rate_hz;
     assignment.parameter_names = config.ParameterNames();
     assignment.parameter_values = trial.parameters;
-    spdlog::info("trial {} (study {}, #{}) -> agent {}", trial.id, config.name, trial.seq, request.agent_id);
   }
-  if (Status written = assignment_writers_.Write(request.agent_id, assignment); !written.ok())
-    spdlog::error("assignment for {}: {}", request.agent_id, written.message());
+  return assignment;
 }
 
-void Service::OnResults() {
+void Service::OnResults(Outgoing* out) {
   Result<std::vector<wire::Received<wire::TrialResultMsg>>> samples = result_reader_.Take(16);
   if (!samples.ok()) return spdlog::error("{}", samples.message());
   for (const auto& sample : *samples) {
@@ -287,9 +292,7 @@ void Service::OnResults() {
       // A forger is told so in its own partition; a result whose writer is gone has no one to tell.
       if (!sender.ok()) continue;
       const std::string reason = "the result names agent " + msg.agent_id + " but was sent by agent " + *sender;
-      if (Status written = ack_writers_.Write(*sender, {msg.agent_id, msg.trial_id, false, reason, false, std::nullopt});
-          !written.ok())
-        spdlog::error("ack to {}: {}", *sender, written.message());
+      out->acks.push_back({*sender, {msg.agent_id, msg.trial_id, false, reason, false, std::nullopt}, false});
       continue;
     }
     const ResultDecision decision = scheduler_.SubmitResult(msg, NowUnixMs());
@@ -300,10 +303,37 @@ void Service::OnResults() {
       spdlog::warn("trial {} from {}: rejected: {}", msg.trial_id, msg.agent_id, decision.reason);
     }
     if (decision.study_completed) spdlog::info("study {} completed its budget", msg.study);
-    wire::ResultAckMsg ack{msg.agent_id, msg.trial_id, decision.accepted, decision.reason, decision.retry_later,
-                           decision.cost};
-    if (Status written = ack_writers_.Write(msg.agent_id, ack); !written.ok())
-      spdlog::error("ack to {}: {}", msg.agent_id, written.message());
+    out->acks.push_back({msg.agent_id,
+                         {msg.agent_id, msg.trial_id, decision.accepted, decision.reason, decision.retry_later,
+                          decision.cost},
+                         true});
+  }
+}
+
+void Service::Send(Outgoing* out, const Status& committed) {
+  if (!committed.ok())
+    spdlog::error("storing this round's {} results and {} trials failed, agents are told to try again: {}",
+                  out->acks.size(), out->assignments.size(), committed.message());
+  for (Outgoing::Ack& ack : out->acks) {
+    if (!committed.ok() && ack.decided) {
+      ack.msg.accepted = false;
+      ack.msg.retry_later = true;
+      ack.msg.cost.reset();
+      ack.msg.reason = "could not store the result yet: " + committed.message();
+    }
+    if (Status written = ack_writers_.Write(ack.partition, ack.msg); !written.ok())
+      spdlog::error("ack to {}: {}", ack.partition, written.message());
+  }
+  for (wire::TrialAssignmentMsg& assignment : out->assignments) {
+    if (!committed.ok() && assignment.status == wire::AssignmentStatus::kRun) {
+      assignment = Assignment({assignment.agent_id, assignment.study, assignment.request_seq},
+                              WorkDecision{WorkStatus::kWait, "could not store the trial yet: " + committed.message(),
+                                           std::nullopt, nullptr});
+    } else if (assignment.status == wire::AssignmentStatus::kRun) {
+      spdlog::info("trial {} (study {}) -> agent {}", assignment.trial_id, assignment.study, assignment.agent_id);
+    }
+    if (Status written = assignment_writers_.Write(assignment.agent_id, assignment); !written.ok())
+      spdlog::error("assignment for {}: {}", assignment.agent_id, written.message());
   }
 }
 

@@ -11,6 +11,7 @@
 #include <memory>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "gait/status.h"
 #include "idl/dds.h"
@@ -53,12 +54,26 @@ class Service {
   // True when `sender` (the agent whose partition a message's writer is in) is the agent_id the message
   // names; otherwise logs why and records a forged_agent_id event (once per sender and name).
   bool FromItsAgent(const char* what, const Result<std::string>& sender, const std::string& agent_id);
-  void OnWorkRequests();
-  void OnResults();
+  // The acks and assignments decided in one round of the loop, sent once the round's group commit
+  // (Scheduler::BeginGroup/EndGroup) holds: nothing is announced before it is durable.
+  struct Outgoing {
+    struct Ack {
+      std::string partition;  // the agent whose partition it goes to (the sender, for a forged result)
+      wire::ResultAckMsg msg;
+      bool decided = true;    // the scheduler's decision, which holds only if the group commits
+    };
+    std::vector<Ack> acks;
+    std::vector<wire::TrialAssignmentMsg> assignments;
+  };
+  void OnWorkRequests(Outgoing* out);
+  void OnResults(Outgoing* out);
+  // Sends what the round decided; when its commit failed, results are to be sent again (retry_later) and
+  // trials are not handed out (wait), for nothing of them was stored.
+  void Send(Outgoing* out, const Status& committed);
   void OnControl();
   // Answers one control request; admin says whether it came on the admin topic (else the query topic).
   void Answer(const wire::ControlRequestMsg& request, bool admin);
-  void SendAssignment(const wire::WorkRequestMsg& request, const WorkDecision& decision);
+  static wire::TrialAssignmentMsg Assignment(const wire::WorkRequestMsg& request, const WorkDecision& decision);
 
   DatabaseLock lock_;
   std::unique_ptr<storage::ServerStore> store_;

@@ -116,6 +116,14 @@ Result<std::int64_t> ServerStore::DataVersion() {
   return version->value_or(0);
 }
 
+ServerStore::Batch::Batch(ServerStore* store) : transaction_(std::make_unique<detail::Transaction>(store->db_.get())) {}
+
+ServerStore::Batch::~Batch() = default;
+
+const Status& ServerStore::Batch::begun() const { return transaction_->begun(); }
+
+Status ServerStore::Batch::Commit() { return transaction_->Commit(); }
+
 Result<std::string> ServerStore::QuickCheck() { return CheckReport(db_.get(), "PRAGMA quick_check", "; "); }
 
 Result<std::string> ServerStore::IntegrityCheck() { return CheckReport(db_.get(), "PRAGMA integrity_check", "\n"); }

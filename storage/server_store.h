@@ -21,6 +21,7 @@ namespace gaitopt::storage {
 
 namespace detail {
 class Database;
+class Transaction;
 }
 
 inline constexpr int kSchemaVersion = 7;
@@ -275,6 +276,25 @@ class ServerStore {
   // for a reader that watches it.
   Result<std::int64_t> DataVersion();
   int schema_version() const { return schema_version_; }
+
+  // Group commit: every change made through the store while a Batch is open is one transaction,
+  // committed with one sync by Commit. Each method's own transaction nests inside it as a savepoint, so
+  // a method that fails still undoes only its own changes and says so; the others' wait for Commit.
+  // Nothing is durable before Commit returns Ok, and a Batch destroyed without it rolls everything
+  // back. One at a time. When it cannot begin (begun() fails: another writer holds the file), every
+  // method commits on its own, as without a batch.
+  class Batch {
+   public:
+    explicit Batch(ServerStore* store);
+    ~Batch();
+    Batch(const Batch&) = delete;
+    Batch& operator=(const Batch&) = delete;
+    const Status& begun() const;
+    Status Commit();
+
+   private:
+    std::unique_ptr<detail::Transaction> transaction_;
+  };
 
  private:
   explicit ServerStore(std::unique_ptr<detail::Database> db);

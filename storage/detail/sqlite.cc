@@ -184,15 +184,42 @@ std::vector<double> Statement::Doubles(int column) const {
   return values;
 }
 
-Transaction::Transaction(Database* db) : db_(db), begun_(db->Exec("BEGIN IMMEDIATE")) {}
+namespace {
+
+Status BeginTransaction(Database* db, int depth, const std::string& savepoint) {
+  if (depth == 1) return db->Exec("BEGIN IMMEDIATE");
+  if (sqlite3_get_autocommit(db->handle()) != 0)
+    return Status::Unavailable("the enclosing transaction was rolled back by an earlier error");
+  return db->Exec("SAVEPOINT " + savepoint);
+}
+
+}  // namespace
+
+Transaction::Transaction(Database* db)
+    : db_(db),
+      depth_(db->transaction_depth_ + 1),
+      begun_(BeginTransaction(db, depth_, SavepointName())) {
+  if (begun_.ok()) db->transaction_depth_ = depth_;
+}
 
 Transaction::~Transaction() {
-  if (!done_ && begun_.ok()) (void)db_->Exec("ROLLBACK");
+  if (!begun_.ok()) return;
+  if (!done_) {
+    if (depth_ == 1)
+      (void)db_->Exec("ROLLBACK");
+    else if (sqlite3_get_autocommit(db_->handle()) == 0)
+      (void)db_->Exec("ROLLBACK TO " + SavepointName() + "; RELEASE " + SavepointName());
+  }
+  db_->transaction_depth_ = depth_ - 1;
 }
 
 Status Transaction::Commit() {
   if (!begun_.ok()) return begun_;
-  Status status = db_->Exec("COMMIT");
+  if (done_) return Status::Ok();
+  if (sqlite3_get_autocommit(db_->handle()) != 0)
+    return Status::Unavailable(depth_ > 1 ? "the enclosing transaction was rolled back by an earlier error"
+                                          : "the transaction was rolled back by an error inside it");
+  Status status = db_->Exec(depth_ == 1 ? std::string("COMMIT") : "RELEASE " + SavepointName());
   if (status.ok()) done_ = true;
   return status;
 }

@@ -51,9 +51,11 @@ class Database {
   std::string LastError() const;
 
  private:
+  friend class Transaction;
   Database(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
   sqlite3* db_;
   std::string path_;
+  int transaction_depth_ = 0;  // open Transactions on this connection, outermost = 1
   std::unordered_map<std::string, std::unique_ptr<Statement>> cache_;
 };
 
@@ -107,7 +109,12 @@ class Statement {
   sqlite3* db_;
 };
 
-// BEGIN IMMEDIATE on construction; ROLLBACK on destruction unless Commit() succeeded.
+// BEGIN IMMEDIATE on construction; ROLLBACK on destruction unless Commit() succeeded. Inside another
+// Transaction on the same connection it is a SAVEPOINT instead: Commit releases it into the enclosing
+// transaction (nothing is durable until the outermost commits) and destruction without Commit undoes
+// only its own changes. When SQLite has already rolled the enclosing transaction back (it may after a
+// full disk or an I/O error), a nested one does not begin: Unavailable, so that nothing runs outside
+// the transaction its caller expects.
 class Transaction {
  public:
   explicit Transaction(Database* db);
@@ -118,7 +125,9 @@ class Transaction {
   Status Commit();
 
  private:
+  std::string SavepointName() const { return "nested_" + std::to_string(depth_); }
   Database* db_;
+  int depth_;
   Status begun_;
   bool done_ = false;
 };

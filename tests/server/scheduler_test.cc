@@ -3,9 +3,15 @@
 // by replaying the database.
 #include "server/scheduler.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/mount.h>
+#include <sys/statvfs.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <limits>
 #include <memory>
 #include <numbers>
@@ -294,6 +300,137 @@ TEST_F(SchedulerTest, AFullDiskDefersAResultInsteadOfRejectingIt) {
   EXPECT_TRUE(stored.accepted) << stored.reason;
   EXPECT_FALSE(stored.retry_later);
   EXPECT_EQ(Stored(trial.id).state, TrialState::kCompleted);
+}
+
+// Group commit: results and requests of one round are stored by one commit. A full disk inside the
+// group makes SQLite roll the whole transaction back: the result that hit it is deferred, every later
+// call of the group is told to try again, the group's end reports the failure, nothing of it is stored,
+// and the study is rebuilt from the database: its next proposals are those of a scheduler that never
+// saw the group.
+TEST_F(SchedulerTest, AFullDiskInsideAGroupStoresNothingOfItAndTheStudyIsRebuiltFromTheDatabase) {
+  MustCreate(RandomStudyJson("bound", 10));
+  const TrialRow first = MustRun("sim-1", "bound", 1), second = MustRun("sim-2", "bound", 1);
+  std::unique_ptr<storage::ServerStore> twin_store = OpenStore();
+  Scheduler twin(twin_store.get());
+  MustCreate(&twin, RandomStudyJson("bound", 10));
+  MustRun(&twin, "sim-1", "bound", 1);
+  MustRun(&twin, "sim-2", "bound", 1);
+
+  scheduler_->BeginGroup();
+  const WorkDecision asked = scheduler_->RequestWork("sim-3", "bound", 1, kStart_ms + 11'000);
+  EXPECT_EQ(asked.status, WorkStatus::kRun) << asked.reason;
+  EXPECT_TRUE(scheduler_->SubmitResult(Completed(first, "bound"), kStart_ms + 11'000).accepted);
+  ASSERT_TRUE(store_->CapPages(1).ok());
+  const ResultDecision full = scheduler_->SubmitResult(Completed(second, "bound"), kStart_ms + 11'000);
+  EXPECT_TRUE(full.retry_later) << full.reason;
+  EXPECT_NE(full.reason.find("full"), std::string::npos) << full.reason;
+  ASSERT_TRUE(store_->CapPages(0).ok());
+  const ResultDecision later = scheduler_->SubmitResult(Completed(first, "bound"), kStart_ms + 11'000);
+  EXPECT_TRUE(later.retry_later) << later.reason;
+  EXPECT_FALSE(scheduler_->EndGroup(kStart_ms + 11'000).ok());
+
+  EXPECT_EQ(Stored(first.id).state, TrialState::kIssued);
+  EXPECT_EQ(Stored(second.id).state, TrialState::kIssued);
+  Result<std::optional<TrialRow>> lost = store_->FindTrialForRequest("sim-3", 1);
+  ASSERT_TRUE(lost.ok());
+  EXPECT_FALSE(lost->has_value());
+  EXPECT_EQ(EventCount("group_commit_failed"), 1);
+  for (const char* agent : {"sim-3", "sim-4"})
+    EXPECT_EQ(MustRun(agent, "bound", 1, kStart_ms + 12'000).parameters,
+              MustRun(&twin, agent, "bound", 1, kStart_ms + 12'000).parameters)
+        << agent;
+  EXPECT_TRUE(scheduler_->SubmitResult(Completed(first, "bound"), kStart_ms + 13'000).accepted);
+  EXPECT_TRUE(scheduler_->SubmitResult(Completed(second, "bound"), kStart_ms + 13'000).accepted);
+  EXPECT_EQ(Stored(first.id).state, TrialState::kCompleted);
+  EXPECT_EQ(Stored(second.id).state, TrialState::kCompleted);
+}
+
+// A group without failures stores everything at its end.
+TEST_F(SchedulerTest, AGroupStoresItsResultsAndTrialsWhenItEnds) {
+  MustCreate(RandomStudyJson("bound", 10));
+  const TrialRow first = MustRun("sim-1", "bound", 1);
+  scheduler_->BeginGroup();
+  EXPECT_TRUE(scheduler_->SubmitResult(Completed(first, "bound"), kStart_ms + 11'000).accepted);
+  const TrialRow second = MustRun("sim-2", "bound", 1, kStart_ms + 11'000);
+  ASSERT_TRUE(scheduler_->EndGroup(kStart_ms + 11'000).ok());
+  EXPECT_EQ(Stored(first.id).state, TrialState::kCompleted);
+  EXPECT_EQ(Stored(second.id).state, TrialState::kIssued);
+  EXPECT_EQ(EventCount("group_commit_failed"), 0);
+}
+
+// A real full disk at the group's commit (a small tmpfs, so this needs root; CI runs as root): nothing
+// of the group is stored, and the scheduler's studies are rebuilt from the database, so its next
+// proposals are those of a scheduler that never saw the group. The results are then stored when sent
+// again.
+TEST_F(SchedulerTest, AGroupWhoseCommitFailsLeavesNothingStoredAndTheStudyAsTheDatabaseHasIt) {
+  char pattern[] = "/tmp/gaitopt-full-disk-XXXXXX";
+  ASSERT_NE(::mkdtemp(pattern), nullptr);
+  const std::string dir = pattern;
+  if (::mount("tmpfs", dir.c_str(), "tmpfs", 0, "size=4m") != 0) {
+    std::filesystem::remove(dir);
+    GTEST_SKIP() << "cannot mount a tmpfs here (needs root): " << std::strerror(errno);
+  }
+  struct Unmount {
+    std::string dir;
+    ~Unmount() {
+      ::umount2(dir.c_str(), MNT_DETACH);
+      std::filesystem::remove(dir);
+    }
+  } unmount{dir};
+  {
+    Result<std::unique_ptr<storage::ServerStore>> opened =
+        storage::ServerStore::Open(dir + "/server.db", storage::OpenMode::kReadWrite);
+    ASSERT_TRUE(opened.ok()) << opened.message();
+    std::unique_ptr<storage::ServerStore> store = std::move(opened).value();
+    Scheduler scheduler(store.get());
+    MustCreate(&scheduler, RandomStudyJson("bound", 10));
+    const TrialRow first = MustRun(&scheduler, "sim-1", "bound", 1), second = MustRun(&scheduler, "sim-2", "bound", 1);
+
+    // The same history on a scheduler that never sees the failed group.
+    std::unique_ptr<storage::ServerStore> twin_store = OpenStore();
+    Scheduler twin(twin_store.get());
+    MustCreate(&twin, RandomStudyJson("bound", 10));
+    MustRun(&twin, "sim-1", "bound", 1);
+    MustRun(&twin, "sim-2", "bound", 1);
+
+    // Leave a few KiB free: the group's pages (two 32 KB traces) reach the disk only at its commit.
+    struct statvfs fs{};
+    ASSERT_EQ(::statvfs(dir.c_str(), &fs), 0);
+    const long long free_bytes = static_cast<long long>(fs.f_bavail) * static_cast<long long>(fs.f_frsize);
+    const int filler = ::open((dir + "/filler").c_str(), O_CREAT | O_WRONLY, 0600);
+    ASSERT_GE(filler, 0);
+    ASSERT_EQ(::posix_fallocate(filler, 0, free_bytes - 8192), 0);
+    ::close(filler);
+
+    scheduler.BeginGroup();
+    EXPECT_TRUE(scheduler.SubmitResult(Completed(scheduler, first, "bound"), kStart_ms + 11'000).accepted);
+    EXPECT_TRUE(scheduler.SubmitResult(Completed(scheduler, second, "bound"), kStart_ms + 11'000).accepted);
+    const TrialRow lost = MustRun(&scheduler, "sim-3", "bound", 1, kStart_ms + 11'000);
+    const Status committed = scheduler.EndGroup(kStart_ms + 11'000);
+    EXPECT_FALSE(committed.ok());
+    EXPECT_NE(committed.message().find("full"), std::string::npos) << committed.message();
+
+    std::filesystem::remove(dir + "/filler");
+    for (const TrialRow& trial : {first, second}) {
+      Result<std::optional<TrialRow>> stored = store->FindTrial(trial.id);
+      ASSERT_TRUE(stored.ok() && stored->has_value());
+      EXPECT_EQ((*stored)->state, TrialState::kIssued);
+    }
+    Result<std::optional<TrialRow>> issued = store->FindTrialForRequest("sim-3", 1);
+    ASSERT_TRUE(issued.ok());
+    EXPECT_FALSE(issued->has_value());
+    // The point sim-3 was given and lost is proposed again, as by the twin.
+    const TrialRow again = MustRun(&scheduler, "sim-3", "bound", 1, kStart_ms + 12'000);
+    EXPECT_EQ(again.parameters, lost.parameters);
+    EXPECT_EQ(again.parameters, MustRun(&twin, "sim-3", "bound", 1, kStart_ms + 12'000).parameters);
+    EXPECT_EQ(MustRun(&scheduler, "sim-4", "bound", 1, kStart_ms + 12'000).parameters,
+              MustRun(&twin, "sim-4", "bound", 1, kStart_ms + 12'000).parameters);
+    EXPECT_TRUE(scheduler.SubmitResult(Completed(scheduler, first, "bound"), kStart_ms + 13'000).accepted);
+    EXPECT_TRUE(scheduler.SubmitResult(Completed(scheduler, second, "bound"), kStart_ms + 13'000).accepted);
+    Result<std::optional<TrialRow>> stored = store->FindTrial(first.id);
+    ASSERT_TRUE(stored.ok() && stored->has_value());
+    EXPECT_EQ((*stored)->state, TrialState::kCompleted);
+  }
 }
 
 // A deferred result holds its trial's lease only while copies keep coming: when the agent falls silent

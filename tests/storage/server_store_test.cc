@@ -342,6 +342,53 @@ TEST_P(ServerStoreFileTest, VersionSixDatabaseGetsItsTrialCountsOnMigration) {
   EXPECT_EQ(counts->completed, 1);
 }
 
+// Group commit: what the methods store inside a batch is seen by another connection only once the
+// batch commits; a method that fails inside it undoes only its own change; a batch given up undoes all.
+TEST_P(ServerStoreFileTest, ABatchCommitsTogetherAndAFailureInsideItUndoesOnlyItsOwnChange) {
+  const StudyRow study = MakeStudy("bound", 10);
+  const TrialRow a = Issue(study.id, "sim-a", 1), b = Issue(study.id, "sim-b", 1);
+  std::unique_ptr<ServerStore> reader = Open(OpenMode::kReadOnly);
+  ASSERT_NE(reader, nullptr);
+  auto state_seen = [&](std::int64_t trial_id) {
+    Result<std::optional<TrialRow>> trial = reader->FindTrial(trial_id);
+    EXPECT_TRUE(trial.ok() && trial->has_value());
+    return trial.ok() && trial->has_value() ? (*trial)->state : TrialState::kAbandoned;
+  };
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0};
+  {
+    ServerStore::Batch batch(store_.get());
+    ASSERT_TRUE(batch.begun().ok()) << batch.begun().message();
+    ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
+    // b's completion fails inside the batch (a second completion of a): a's stays.
+    EXPECT_FALSE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2050).ok());
+    EXPECT_EQ((*store_->FindTrial(a.id))->state, TrialState::kCompleted);
+    EXPECT_EQ(state_seen(a.id), TrialState::kIssued);  // not committed yet
+    ASSERT_TRUE(store_->EndTrial(b.id, TrialState::kFailed, "fell over", 2100).ok());
+    ASSERT_TRUE(batch.Commit().ok());
+  }
+  EXPECT_EQ(state_seen(a.id), TrialState::kCompleted);
+  EXPECT_EQ(state_seen(b.id), TrialState::kFailed);
+  Result<std::optional<Trace>> trace = reader->LoadTrace(a.id);
+  ASSERT_TRUE(trace.ok() && trace->has_value());
+  EXPECT_EQ((*trace)->z_m, MakeTrace().z_m);
+
+  const TrialRow c = Issue(study.id, "sim-c", 1);
+  {
+    ServerStore::Batch batch(store_.get());
+    ASSERT_TRUE(batch.begun().ok());
+    ASSERT_TRUE(store_->CompleteTrial(c.id, metrics, MakeTrace(), 3000).ok());
+    Issue(study.id, "sim-d", 1);
+  }  // given up: neither is stored
+  EXPECT_EQ((*store_->FindTrial(c.id))->state, TrialState::kIssued);
+  Result<std::optional<TrialRow>> d = store_->FindTrialForRequest("sim-d", 1);
+  ASSERT_TRUE(d.ok());
+  EXPECT_FALSE(d->has_value());
+  Result<ServerStore::TrialCounts> counts = store_->CountTrials(study.id);
+  ASSERT_TRUE(counts.ok());
+  EXPECT_EQ(counts->issued, 1);
+  EXPECT_EQ(counts->completed, 1);
+}
+
 // A reader of a file no server has open creates nothing beside it (no -wal, no -shm), so it also works
 // on a read-only file system, and it reads what was committed.
 TEST_P(ServerStoreFileTest, ReadingAClosedFileCreatesNoFilesBesideIt) {
