@@ -28,6 +28,9 @@ struct ModelSnapshot {
 // it): optimiser-defined, made by a ModelJob's work and handed back to the optimiser that made the job.
 struct ModelUpdate {
   virtual ~ModelUpdate() = default;
+  // What a replay needs, besides the version, to compute this update again bit for bit (work the job did
+  // that depended on when it ran): optimiser-defined text, stored with the install; "" for none.
+  virtual std::string Plan() const { return ""; }
 };
 
 // Work an optimiser wants done off the loop. `version` is the number of observations it is computed
@@ -71,8 +74,9 @@ class Optimizer {
   // The job out will not be installed (its result could not be recorded): the next TakeModelJob makes
   // a fresh one.
   virtual void DropModelJob() {}
-  // What installing the job for `version` at this point did, computed here and now (a replay).
-  virtual void ReplayModelUpdate(int /*version*/) {}
+  // What installing the job for `version`, whose update had `plan`, did at this point, computed here and
+  // now (a replay).
+  virtual void ReplayModelUpdate(int /*version*/, const std::string& /*plan*/) {}
 };
 
 // The measured gait an optimiser without a model recommends: the one with the most completed trials,

@@ -121,23 +121,27 @@ Status Scheduler::Replay(StudyRuntime* runtime, const std::vector<TrialRow>& tri
     bool is_ask;
     const TrialRow* trial;  // null for a model update
     int model_version;
+    const std::string* plan;  // a model update's
   };
   std::vector<Step> steps;
   std::vector<std::int64_t> retried;
   for (const TrialRow& trial : trials) {
-    if (!trial.retry_of) steps.push_back({trial.ask_step, true, &trial, 0});
+    if (!trial.retry_of) steps.push_back({trial.ask_step, true, &trial, 0, nullptr});
     if (trial.retry_of) retried.push_back(*trial.retry_of);
-    if (trial.tell_step) steps.push_back({*trial.tell_step, false, &trial, 0});
+    if (trial.tell_step) steps.push_back({*trial.tell_step, false, &trial, 0, nullptr});
   }
+  std::vector<storage::ModelUpdateRow> updates;  // the steps point into it
   if (runtime->row.background_models) {
-    Result<std::vector<storage::ModelUpdateRow>> updates = store_->ModelUpdatesOfStudy(runtime->row.id);
-    if (!updates.ok()) return updates.status();
-    for (const storage::ModelUpdateRow& update : *updates) steps.push_back({update.step, false, nullptr, update.version});
+    Result<std::vector<storage::ModelUpdateRow>> stored = store_->ModelUpdatesOfStudy(runtime->row.id);
+    if (!stored.ok()) return stored.status();
+    updates = std::move(stored).value();
+    for (const storage::ModelUpdateRow& update : updates)
+      steps.push_back({update.step, false, nullptr, update.version, &update.plan});
   }
   std::sort(steps.begin(), steps.end(), [](const Step& a, const Step& b) { return a.at < b.at; });
   for (const Step& step : steps) {
     if (step.trial == nullptr) {
-      runtime->optimizer->ReplayModelUpdate(step.model_version);
+      runtime->optimizer->ReplayModelUpdate(step.model_version, *step.plan);
       continue;
     }
     const TrialRow& trial = *step.trial;
@@ -209,7 +213,8 @@ void Scheduler::ScheduleModelWork(StudyRuntime* runtime, std::int64_t now_unix_m
 
 bool Scheduler::InstallModelUpdate(StudyRuntime* runtime, int version, std::unique_ptr<ModelUpdate> update,
                                    std::int64_t now_unix_ms) {
-  Result<storage::ModelUpdateRow> recorded = store_->RecordModelUpdate(runtime->row.id, version, now_unix_ms);
+  Result<storage::ModelUpdateRow> recorded =
+      store_->RecordModelUpdate(runtime->row.id, version, update ? update->Plan() : std::string(), now_unix_ms);
   if (!recorded.ok()) {
     runtime->optimizer->DropModelJob();
     storage::EventRow event{0, now_unix_ms, runtime->row.id, std::nullopt, "", "model_update_not_recorded",

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <mutex>
 
 #include "server/ucl_index.h"
 
@@ -206,6 +207,7 @@ std::optional<Point> UclOptimizer::Ask() {
   // Its covariance column is computed now, in the one pass over V this trial needs: the Tell that
   // observes it and every Ask until then read it from the cache instead.
   (void)posterior_->CachePendingColumns(pending_);
+  PublishLive();
   return grid_.PointOf(chosen);
 }
 
@@ -225,6 +227,7 @@ void UclOptimizer::Tell(const Point& point, double cost) {
     steps_.push_back({'f', *arm, 0, 0.0});
   }
   (void)posterior_->CachePendingColumns(pending_);  // drops the released arm's column
+  PublishLive();
 }
 
 void UclOptimizer::TellFailed(const Point& point) {
@@ -233,6 +236,7 @@ void UclOptimizer::TellFailed(const Point& point) {
   ReleasePending(*arm);
   steps_.push_back({'f', *arm, 0, 0.0});
   (void)posterior_->CachePendingColumns(pending_);
+  PublishLive();
 }
 
 void UclOptimizer::Observe(const Point& point, double cost) {
@@ -241,6 +245,7 @@ void UclOptimizer::Observe(const Point& point, double cost) {
   ObserveArm(*arm, -cost);
   steps_.push_back({'t', *arm, static_cast<int>(rewards_.size()), -cost});
   (void)posterior_->CachePendingColumns(pending_);
+  PublishLive();
 }
 
 struct UclOptimizer::ModelInputs {
@@ -263,7 +268,77 @@ struct UclOptimizer::Model : ModelUpdate {
   gp::MaternHyper hyper;
   bool refitted = false;
   std::optional<gp::GridPosterior> posterior;  // nullopt when it could not be built
+  // The catch-up done with it (CatchUp): conditioned on the observations before `caught_up`, after caching
+  // the covariance columns of `columns`; caught_up = 0 when none was done.
+  int caught_up = 0;
+  std::vector<int> columns;
+  std::string Plan() const override {
+    if (caught_up == 0) return "";
+    return nlohmann::json{{"caught_up", caught_up}, {"columns", columns}}.dump();
+  }
 };
+
+struct UclOptimizer::Live {
+  std::mutex mutex;
+  std::vector<std::pair<int, double>> rewards;
+  std::vector<int> pending;
+};
+
+void UclOptimizer::PublishLive() {
+  if (!live_) return;
+  std::lock_guard<std::mutex> lock(live_->mutex);
+  live_->rewards.insert(live_->rewards.end(), rewards_.begin() + static_cast<std::ptrdiff_t>(live_->rewards.size()),
+                        rewards_.end());
+  live_->pending = pending_;
+}
+
+namespace {
+
+// Conditions `posterior` on rewards[from, to) (standardised by mean and sd) after caching the covariance
+// columns of `columns`: the Observes of cached arms then need no pass over V.
+void ConditionWithColumns(gp::GridPosterior* posterior, const std::vector<std::pair<int, double>>& rewards,
+                          std::size_t from, std::size_t to, const std::vector<int>& columns, double mean, double sd) {
+  if (!columns.empty()) (void)posterior->CachePendingColumns(columns);
+  // A posterior that cannot take one (a pivot that is not positive) goes on without it, as in ObserveArm.
+  for (std::size_t k = from; k < to; ++k) (void)posterior->Observe(rewards[k].first, (rewards[k].second - mean) / sd);
+}
+
+}  // namespace
+
+void UclOptimizer::CatchUp(Model* model, int version, Live* live) {
+  if (!model->posterior) return;
+  std::vector<std::pair<int, double>> rewards;
+  std::vector<int> columns;
+  {
+    std::lock_guard<std::mutex> lock(live->mutex);
+    if (live->rewards.size() < static_cast<std::size_t>(version)) return;
+    rewards.assign(live->rewards.begin() + version, live->rewards.end());
+    columns = live->pending;
+  }
+  for (const auto& [arm, reward] : rewards) columns.push_back(arm);
+  ConditionWithColumns(&*model->posterior, rewards, 0, rewards.size(), columns, model->reward_mean, model->reward_sd);
+  model->caught_up = version + static_cast<int>(rewards.size());
+  model->columns = std::move(columns);
+}
+
+void UclOptimizer::CatchUpFromPlan(Model* model, int version, const std::string& plan) const {
+  if (plan.empty() || !model->posterior) return;
+  const nlohmann::json parsed = nlohmann::json::parse(plan, nullptr, false);
+  if (!parsed.is_object() || !parsed.contains("caught_up") || !parsed["caught_up"].is_number_integer() ||
+      !parsed.contains("columns") || !parsed["columns"].is_array())
+    return;
+  const long long caught_up = parsed["caught_up"].get<long long>();
+  if (caught_up < version || caught_up > static_cast<long long>(rewards_.size())) return;
+  std::vector<int> columns;
+  for (const nlohmann::json& arm : parsed["columns"]) {
+    if (!arm.is_number_integer() || arm.get<long long>() < 0 || arm.get<long long>() >= grid_.arms()) return;
+    columns.push_back(arm.get<int>());
+  }
+  ConditionWithColumns(&*model->posterior, rewards_, static_cast<std::size_t>(version),
+                       static_cast<std::size_t>(caught_up), columns, model->reward_mean, model->reward_sd);
+  model->caught_up = static_cast<int>(caught_up);
+  model->columns = std::move(columns);
+}
 
 bool UclOptimizer::RefitDue(int after, int through) const {
   const int every = config_.ucl.refit_every;
@@ -363,9 +438,11 @@ void UclOptimizer::Install(int version, Model& model) {
     hyper_source_ = "refit after " + std::to_string(version) + " observations";
   }
   posterior_ = std::move(*model.posterior);
-  // The observations told while the update was computed. A posterior that cannot take one (a pivot that
-  // is not positive) goes on without it; the reward stays in rewards_, as in ObserveArm.
-  for (std::size_t k = static_cast<std::size_t>(version); k < rewards_.size(); ++k)
+  // The observations told while the update was computed that its catch-up (CatchUp, on the worker) did
+  // not see. A posterior that cannot take one (a pivot that is not positive) goes on without it; the
+  // reward stays in rewards_, as in ObserveArm.
+  const std::size_t from = static_cast<std::size_t>(std::max(version, model.caught_up));
+  for (std::size_t k = from; k < rewards_.size(); ++k)
     (void)posterior_->Observe(rewards_[k].first, (rewards_[k].second - reward_mean_) / reward_sd_);
   (void)posterior_->CachePendingColumns(pending_);
 }
@@ -387,7 +464,16 @@ std::optional<ModelJob> UclOptimizer::TakeModelJob() {
   if (!background_ || job_out_ || !ModelDue(model_version_, n)) return std::nullopt;
   job_out_ = true;
   auto inputs = std::make_shared<const ModelInputs>(InputsFor(n));
-  return ModelJob{n, [inputs]() -> std::unique_ptr<ModelUpdate> { return ComputeModel(*inputs); }};
+  if (!live_) {
+    live_ = std::make_shared<Live>();
+    PublishLive();
+  }
+  std::shared_ptr<Live> live = live_;
+  return ModelJob{n, [inputs, live, n]() -> std::unique_ptr<ModelUpdate> {
+                    std::unique_ptr<Model> model = ComputeModel(*inputs);
+                    CatchUp(model.get(), n, live.get());
+                    return model;
+                  }};
 }
 
 void UclOptimizer::InstallModel(int version, std::unique_ptr<ModelUpdate> update) {
@@ -399,9 +485,10 @@ void UclOptimizer::InstallModel(int version, std::unique_ptr<ModelUpdate> update
   Install(version, *model);
 }
 
-void UclOptimizer::ReplayModelUpdate(int version) {
+void UclOptimizer::ReplayModelUpdate(int version, const std::string& plan) {
   if (version < 0 || version > static_cast<int>(rewards_.size())) return;
   std::unique_ptr<Model> model = ComputeModel(InputsFor(version));
+  CatchUpFromPlan(model.get(), version, plan);
   Install(version, *model);
 }
 

@@ -83,7 +83,7 @@ class UclOptimizer : public Optimizer {
   std::optional<ModelJob> TakeModelJob() override;
   void InstallModel(int version, std::unique_ptr<ModelUpdate> update) override;
   void DropModelJob() override { job_out_ = false; }
-  void ReplayModelUpdate(int version) override;
+  void ReplayModelUpdate(int version, const std::string& plan) override;
   // The observations the last model update was computed from.
   int model_version() const { return model_version_; }
 
@@ -147,6 +147,15 @@ class UclOptimizer : public Optimizer {
   bool RefitDue(int after, int through) const;
   ModelInputs InputsFor(int version) const;
   static std::unique_ptr<Model> ComputeModel(const ModelInputs& inputs);
+  // What the loop has told and asked since, shared with the model job (ModelJob::work runs on another thread).
+  struct Live;
+  // Conditions a computed model on the observations after its version that `live` holds now, first caching
+  // the covariance columns of their arms and of the pending ones (one pass over V, off the loop), and
+  // records that in the model's plan.
+  static void CatchUp(Model* model, int version, Live* live);
+  // The same catch-up from a plan (a replay), on rewards_.
+  void CatchUpFromPlan(Model* model, int version, const std::string& plan) const;
+  void PublishLive();
   // Installs a computed model: its posterior, with the observations after `version` conditioned on again.
   void Install(int version, Model& model);
   std::optional<int> NextDesignArm() const;
@@ -179,6 +188,7 @@ class UclOptimizer : public Optimizer {
   bool background_ = false;
   bool job_out_ = false;   // a ModelJob taken and not yet installed or dropped
   int model_version_ = 0;  // observations the last model update was computed from
+  std::shared_ptr<Live> live_;  // rewards_ and pending_ as the model jobs see them
 };
 
 Result<std::unique_ptr<Optimizer>> MakeUcl(const StudyConfig& config, const PriorData& prior);

@@ -61,25 +61,28 @@ Result<std::optional<PosteriorRow>> ServerStore::LatestPosterior(std::int64_t st
   return detail::QueryOne(*query, detail::ReadPosterior);
 }
 
-Result<ModelUpdateRow> ServerStore::RecordModelUpdate(std::int64_t study_id, int version, std::int64_t now_unix_ms) {
+Result<ModelUpdateRow> ServerStore::RecordModelUpdate(std::int64_t study_id, int version, const std::string& plan,
+                                                      std::int64_t now_unix_ms) {
   Transaction transaction(db_.get());
   if (!transaction.begun().ok()) return transaction.begun();
   Result<std::int64_t> step = NextStep(study_id);
   if (!step.ok()) return step.status();
-  if (Status ran = db_->Run("INSERT INTO model_updates (study_id, step, version, installed_unix_ms) VALUES (?, ?, ?, ?)",
-                            study_id, *step, version, now_unix_ms);
+  if (Status ran = db_->Run(
+          "INSERT INTO model_updates (study_id, step, version, installed_unix_ms, plan) VALUES (?, ?, ?, ?, ?)",
+          study_id, *step, version, now_unix_ms, plan);
       !ran.ok())
     return ran;
   if (Status committed = transaction.Commit(); !committed.ok()) return committed;
-  return ModelUpdateRow{study_id, *step, version, now_unix_ms};
+  return ModelUpdateRow{study_id, *step, version, now_unix_ms, plan};
 }
 
 Result<std::vector<ModelUpdateRow>> ServerStore::ModelUpdatesOfStudy(std::int64_t study_id) {
   Result<Statement*> query = db_->Bound(
-      "SELECT study_id, step, version, installed_unix_ms FROM model_updates WHERE study_id = ? ORDER BY step", study_id);
+      "SELECT study_id, step, version, installed_unix_ms, plan FROM model_updates WHERE study_id = ? ORDER BY step",
+      study_id);
   if (!query.ok()) return query.status();
   return detail::QueryAll(*query, [](const Statement& row) -> Result<ModelUpdateRow> {
-    return ModelUpdateRow{row.Int(0), row.Int(1), static_cast<int>(row.Int(2)), row.Int(3)};
+    return ModelUpdateRow{row.Int(0), row.Int(1), static_cast<int>(row.Int(2)), row.Int(3), row.Text(4)};
   });
 }
 

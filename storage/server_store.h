@@ -24,7 +24,7 @@ class Database;
 class Transaction;
 }
 
-inline constexpr int kSchemaVersion = 7;
+inline constexpr int kSchemaVersion = 8;
 
 enum class TrialState { kIssued, kCompleted, kFailed, kAbandoned };
 const char* TrialStateName(TrialState state);  // "issued", "completed", "failed", "abandoned"
@@ -61,6 +61,7 @@ struct ModelUpdateRow {
   std::int64_t step = 0;
   int version = 0;
   std::int64_t installed_unix_ms = 0;
+  std::string plan;  // what a replay needs besides the version (Optimizer's ModelUpdate::Plan), v8
 };
 
 struct TrialMetrics {
@@ -251,7 +252,8 @@ class ServerStore {
   // Posterior snapshots.
   Status StorePosterior(const PosteriorRow& posterior);
   // Records a model update as installed now, at the study's next step of its ask/tell clock; returns the row.
-  Result<ModelUpdateRow> RecordModelUpdate(std::int64_t study_id, int version, std::int64_t now_unix_ms);
+  Result<ModelUpdateRow> RecordModelUpdate(std::int64_t study_id, int version, const std::string& plan,
+                                          std::int64_t now_unix_ms);
   // The study's model updates in step order.
   Result<std::vector<ModelUpdateRow>> ModelUpdatesOfStudy(std::int64_t study_id);
   Result<std::optional<PosteriorRow>> LatestPosterior(std::int64_t study_id);

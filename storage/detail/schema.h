@@ -166,6 +166,11 @@ CREATE TRIGGER trials_counted_on_delete AFTER DELETE ON trials BEGIN
   WHERE id = OLD.study_id;
 END;
 )sql",
+    // v8: what a replay needs to compute an installed model update again besides its version (for ucl,
+    // the catch-up the model worker did on results told while the update ran); '' for none.
+    R"sql(
+ALTER TABLE model_updates ADD COLUMN plan TEXT NOT NULL DEFAULT '';
+)sql",
 };
 
 inline constexpr const char* kOutboxMigrations[] = {

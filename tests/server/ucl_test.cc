@@ -321,8 +321,10 @@ TEST(UclBackground, AnUpdateInstalledLaterIsReplayedExactlyWhereItWasInstalled) 
   ASSERT_EQ(replay->Ask().value(), out);
   EXPECT_EQ(live->fits(), 0);
   worker.join();
+  // However many of those the worker's catch-up saw, its plan lets the replay do the same.
+  const std::string plan = update->Plan();
   live->InstallModel(job->version, std::move(update));
-  replay->ReplayModelUpdate(minimum);
+  replay->ReplayModelUpdate(minimum, plan);
   EXPECT_EQ(live->fits(), 1);
   EXPECT_EQ(live->model_version(), minimum);
   EXPECT_EQ(live->posterior().observation_count(), minimum + 3);
@@ -336,6 +338,51 @@ TEST(UclBackground, AnUpdateInstalledLaterIsReplayedExactlyWhereItWasInstalled) 
   EXPECT_EQ(next->version, minimum + 7);
   live->DropModelJob();
   EXPECT_TRUE(live->TakeModelJob());
+}
+
+// The worker catches the update up on what was told and asked while it ran (the covariance columns of
+// those arms and of the pending ones first, then the observations), so installing it on the loop has
+// nothing left to condition on; its plan says what it did, and a replay from that plan is bit for bit the
+// live state.
+TEST(UclBackground, TheWorkerCatchesTheUpdateUpAndItsPlanReplaysIt) {
+  const StudyConfig config = MustParse(UclStudy());
+  std::unique_ptr<UclOptimizer> live = MustCreate(config, GridPrior(2));
+  std::unique_ptr<UclOptimizer> replay = MustCreate(config, GridPrior(2));
+  ASSERT_TRUE(live && replay);
+  live->SetBackgroundModel(true);
+  replay->SetBackgroundModel(true);
+  const auto step = [&](UclOptimizer* ucl) {
+    const Point point = ucl->Ask().value();
+    ucl->Tell(point, CostAt(point));
+    return point;
+  };
+  const int minimum = UclMinimumFitObservations(2);
+  for (int t = 0; t < minimum; ++t) ASSERT_EQ(step(live.get()), step(replay.get()));
+  std::optional<ModelJob> job = live->TakeModelJob();
+  ASSERT_TRUE(job);
+  for (int t = 0; t < 3; ++t) ASSERT_EQ(step(live.get()), step(replay.get()));
+  const Point out = live->Ask().value();
+  ASSERT_EQ(replay->Ask().value(), out);
+  std::unique_ptr<ModelUpdate> update = job->work();  // runs after all of that
+  const nlohmann::json plan = nlohmann::json::parse(update->Plan());
+  EXPECT_EQ(plan.at("caught_up").get<int>(), minimum + 3);
+  EXPECT_EQ(plan.at("columns").size(), 4u);  // the pending arm, then the three told
+  live->InstallModel(job->version, std::move(update));
+  replay->ReplayModelUpdate(minimum, plan.dump());
+  EXPECT_EQ(live->posterior().observation_count(), minimum + 3);
+  EXPECT_EQ(live->posterior().cached_columns(), 1u);  // the pending arm's, kept for the asks
+  ASSERT_TRUE(SameBits(live->Index(minimum + 5), replay->Index(minimum + 5)));
+  ASSERT_TRUE(SameBits(live->posterior().mean(), replay->posterior().mean()));
+  // A replay that ignored the plan would have conditioned without the cached columns: not the same bits.
+  std::unique_ptr<UclOptimizer> planless = MustCreate(config, GridPrior(2));
+  planless->SetBackgroundModel(true);
+  for (int t = 0; t < minimum + 3; ++t) step(planless.get());
+  planless->Ask();
+  planless->ReplayModelUpdate(minimum, "");
+  EXPECT_FALSE(SameBits(live->posterior().mean(), planless->posterior().mean()));
+  live->Tell(out, CostAt(out));
+  replay->Tell(out, CostAt(out));
+  for (int t = 0; t < 3; ++t) EXPECT_EQ(step(live.get()), step(replay.get()));
 }
 
 // --- Ties, the space-filling start, the noise floor and the affine prior ---------------------------------

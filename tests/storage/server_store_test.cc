@@ -324,11 +324,12 @@ TEST_P(ServerStoreFileTest, VersionSixDatabaseGetsItsTrialCountsOnMigration) {
   store_.reset();
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  // Back to version 6 as it was: no triggers, no count columns.
+  // Back to version 6 as it was: no triggers, no count columns, no model update plans (v8).
   ASSERT_EQ(sqlite3_exec(db,
                          "DROP TRIGGER trials_counted_on_insert; DROP TRIGGER trials_counted_on_update; "
                          "DROP TRIGGER trials_counted_on_delete; ALTER TABLE studies DROP COLUMN issued_trials; "
-                         "ALTER TABLE studies DROP COLUMN completed_trials; PRAGMA user_version=6",
+                         "ALTER TABLE studies DROP COLUMN completed_trials; ALTER TABLE model_updates DROP COLUMN plan; "
+                         "PRAGMA user_version=6",
                          nullptr, nullptr, nullptr),
             SQLITE_OK)
       << sqlite3_errmsg(db);
