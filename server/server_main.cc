@@ -1,5 +1,6 @@
 // gaitopt-server: the long-lived optimisation daemon. Holds studies and their whole trial history in
 // SQLite and hands out gait proposals over DDS until SIGINT or SIGTERM.
+#include <malloc.h>
 #include <spdlog/spdlog.h>
 
 #include <iostream>
@@ -15,6 +16,11 @@ int main(int argc, char** argv) {
   gaitopt::program::AddProgramOptions(app, &program);
   if (int status = gaitopt::program::ParseCommandLine(app, argc, argv); status >= 0) return status;
   gaitopt::program::SetupLogging("gaitopt-server", program.log_level);
+  // Vectors over a large grid (a posterior's mean, variance and cached columns: 0.8 MB each at 100 000
+  // arms) come and go with every trial and every model update. A fixed mmap threshold gives each one
+  // back to the system when freed; glibc's default threshold grows with the largest block freed, after
+  // which they stay in the heap, fragmented, and the server's RSS creeps up.
+  mallopt(M_MMAP_THRESHOLD, 4 << 20);
   gaitopt::program::InstallStopSignals();
   options.domain_id = program.domain_id;
   options.dds_config = program.dds_config;
