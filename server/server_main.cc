@@ -16,11 +16,14 @@ int main(int argc, char** argv) {
   gaitopt::program::AddProgramOptions(app, &program);
   if (int status = gaitopt::program::ParseCommandLine(app, argc, argv); status >= 0) return status;
   gaitopt::program::SetupLogging("gaitopt-server", program.log_level);
-  // Vectors over a large grid (a posterior's mean, variance and cached columns: 0.8 MB each at 100 000
-  // arms) come and go with every trial and every model update. A fixed mmap threshold gives each one
-  // back to the system when freed; glibc's default threshold grows with the largest block freed, after
-  // which they stay in the heap, fragmented, and the server's RSS creeps up.
+  // A posterior's matrices and snapshot buffers (many MB over a large grid) come and go with every
+  // model update. A fixed mmap threshold gives each one back to the system when freed; glibc's default
+  // threshold grows with the largest block freed, after which they stay in the heap, fragmented, and the
+  // server's RSS creeps up. Fixing it also fixes the trim threshold, which is set as glibc's dynamic rule
+  // would (twice the mmap threshold): at its default 128 KiB every round of results would give the heap's
+  // top back and fault it in again.
   mallopt(M_MMAP_THRESHOLD, 4 << 20);
+  mallopt(M_TRIM_THRESHOLD, 8 << 20);
   gaitopt::program::InstallStopSignals();
   options.domain_id = program.domain_id;
   options.dds_config = program.dds_config;
