@@ -95,7 +95,12 @@ def main(cluster):
         truth = [record_at(record, times, start + ti) for ti in t]
         assert all(v is not None for v in truth), f"trial {trial_id}: the record does not cover the trial"
         dz = [zi - v[1] for zi, v in zip(z, truth)]
-        dx = [(xi - x[0]) - (v[0] - truth[0][0]) for xi, v in zip(x, truth)]
+        # The track is relative to where the trial started; that origin is one noisy frame, so the
+        # comparison takes out the mean offset instead of the first sample's (whose noise alone reached
+        # 5.5 mm = 2.8 sigma in one run).
+        offsets = [xi - v[0] for xi, v in zip(x, truth)]
+        mean_offset = sum(offsets) / n
+        dx = [d - mean_offset for d in offsets]
         rms_z = math.sqrt(sum(d * d for d in dz) / n)
         mean_z = sum(dz) / n
         rms_x = math.sqrt(sum(d * d for d in dx) / n)
@@ -108,8 +113,7 @@ def main(cluster):
         assert swing > NOISE_M, f"trial {trial_id}: the body barely moved ({swing} m)"
         assert rms_z < 1.5 * NOISE_M, f"trial {trial_id}: height trace off the emulator's record by {rms_z} m rms"
         assert abs(mean_z) < 0.5 * NOISE_M, f"trial {trial_id}: height offset {mean_z} m (ground from the stand)"
-        # The track difference also carries the noise of the first frame.
-        assert rms_x < 2.5 * NOISE_M, f"trial {trial_id}: planar track off the record by {rms_x} m rms"
+        assert rms_x < 1.5 * NOISE_M, f"trial {trial_id}: planar track off the record by {rms_x} m rms"
 
 
 if __name__ == "__main__":
