@@ -293,21 +293,27 @@ TEST(UclBackground, InstalledRightAfterEachTellItIsTheInlineModel) {
   }
 }
 
+// A ucl optimiser over UclStudy() with a 2-D grid prior, updating its model in the background.
+std::unique_ptr<UclOptimizer> BackgroundUcl() {
+  std::unique_ptr<UclOptimizer> ucl = MustCreate(MustParse(UclStudy()), GridPrior(2));
+  if (ucl) ucl->SetBackgroundModel(true);
+  return ucl;
+}
+
+// One trial: the next proposal, told its cost.
+Point AskAndTell(UclOptimizer* ucl) {
+  const Point point = ucl->Ask().value();
+  ucl->Tell(point, CostAt(point));
+  return point;
+}
+
 // While an update is computed (on another thread), tells condition the model the optimiser has and asks
 // are answered from it; when it is installed, the tells made meanwhile are conditioned on again. A replay
 // that installs the same version at the same place ends in the same state, bit for bit.
 TEST(UclBackground, AnUpdateInstalledLaterIsReplayedExactlyWhereItWasInstalled) {
-  const StudyConfig config = MustParse(UclStudy());
-  std::unique_ptr<UclOptimizer> live = MustCreate(config, GridPrior(2));
-  std::unique_ptr<UclOptimizer> replay = MustCreate(config, GridPrior(2));
+  std::unique_ptr<UclOptimizer> live = BackgroundUcl(), replay = BackgroundUcl();
   ASSERT_TRUE(live && replay);
-  live->SetBackgroundModel(true);
-  replay->SetBackgroundModel(true);
-  const auto step = [&](UclOptimizer* ucl) {
-    const Point point = ucl->Ask().value();
-    ucl->Tell(point, CostAt(point));
-    return point;
-  };
+  const auto step = AskAndTell;
   const int minimum = UclMinimumFitObservations(2);
   for (int t = 0; t < minimum; ++t) ASSERT_EQ(step(live.get()), step(replay.get()));
   std::optional<ModelJob> job = live->TakeModelJob();
@@ -345,17 +351,9 @@ TEST(UclBackground, AnUpdateInstalledLaterIsReplayedExactlyWhereItWasInstalled) 
 // nothing left to condition on; its plan says what it did, and a replay from that plan is bit for bit the
 // live state.
 TEST(UclBackground, TheWorkerCatchesTheUpdateUpAndItsPlanReplaysIt) {
-  const StudyConfig config = MustParse(UclStudy());
-  std::unique_ptr<UclOptimizer> live = MustCreate(config, GridPrior(2));
-  std::unique_ptr<UclOptimizer> replay = MustCreate(config, GridPrior(2));
+  std::unique_ptr<UclOptimizer> live = BackgroundUcl(), replay = BackgroundUcl();
   ASSERT_TRUE(live && replay);
-  live->SetBackgroundModel(true);
-  replay->SetBackgroundModel(true);
-  const auto step = [&](UclOptimizer* ucl) {
-    const Point point = ucl->Ask().value();
-    ucl->Tell(point, CostAt(point));
-    return point;
-  };
+  const auto step = AskAndTell;
   const int minimum = UclMinimumFitObservations(2);
   for (int t = 0; t < minimum; ++t) ASSERT_EQ(step(live.get()), step(replay.get()));
   std::optional<ModelJob> job = live->TakeModelJob();
@@ -374,8 +372,8 @@ TEST(UclBackground, TheWorkerCatchesTheUpdateUpAndItsPlanReplaysIt) {
   ASSERT_TRUE(SameBits(live->Index(minimum + 5), replay->Index(minimum + 5)));
   ASSERT_TRUE(SameBits(live->posterior().mean(), replay->posterior().mean()));
   // A replay that ignored the plan would have conditioned without the cached columns: not the same bits.
-  std::unique_ptr<UclOptimizer> planless = MustCreate(config, GridPrior(2));
-  planless->SetBackgroundModel(true);
+  std::unique_ptr<UclOptimizer> planless = BackgroundUcl();
+  ASSERT_TRUE(planless);
   for (int t = 0; t < minimum + 3; ++t) step(planless.get());
   planless->Ask();
   planless->ReplayModelUpdate(minimum, "");
