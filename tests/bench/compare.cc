@@ -221,18 +221,29 @@ Result<gaitopt::bench::Reference> GetReference(const StudyConfig& grid_config, c
   return estimated;
 }
 
-// Start and end specific resistance, paired per epoch: both on the epoch's validation robot seed.
-void ValidateEpochs(const StudyConfig& config, const Point& start_gait, const ModelParams& physical,
-                    const Settings& settings, std::vector<Epoch>* epochs) {
+// `validation_trials` trials of one gait on epoch `epoch`'s validation robot: every method's start and
+// end gait of an epoch, and the reference's, are measured on the same robot (paired).
+std::vector<Trial> ValidationSession(const StudyConfig& config, const Point& gait, int epoch, const ModelParams& physical,
+                                     const Settings& settings) {
   using gaitopt::bench::DeriveSeed;
+  return gaitopt::bench::RunSession(config, std::vector<Point>(static_cast<std::size_t>(settings.validation_trials), gait),
+                                    physical, settings.gap,
+                                    DeriveSeed(settings.seed, gaitopt::bench::kValidationRobot, static_cast<std::uint64_t>(epoch)));
+}
+
+// Start and end specific resistance, paired per epoch, and the specific resistance at the reference's gait
+// (what handing over the best arm would give) per epoch in *at_reference.
+void ValidateEpochs(const StudyConfig& config, const Point& start_gait, const Point& reference_gait,
+                    const ModelParams& physical, const Settings& settings, std::vector<Epoch>* epochs,
+                    std::vector<std::vector<Trial>>* at_reference) {
   std::vector<std::vector<Trial>> start(static_cast<std::size_t>(settings.epochs));
+  at_reference->assign(static_cast<std::size_t>(settings.epochs), {});
   std::vector<std::function<void()>> tasks;
-  const auto session = [&](const Point& gait, int epoch) {
-    return gaitopt::bench::RunSession(config, std::vector<Point>(static_cast<std::size_t>(settings.validation_trials), gait),
-                                      physical, settings.gap,
-                                      DeriveSeed(settings.seed, gaitopt::bench::kValidationRobot, static_cast<std::uint64_t>(epoch)));
-  };
-  for (int e = 0; e < settings.epochs; ++e) tasks.push_back([&, e] { start[static_cast<std::size_t>(e)] = session(start_gait, e); });
+  const auto session = [&](const Point& gait, int epoch) { return ValidationSession(config, gait, epoch, physical, settings); };
+  for (int e = 0; e < settings.epochs; ++e) {
+    tasks.push_back([&, e] { start[static_cast<std::size_t>(e)] = session(start_gait, e); });
+    tasks.push_back([&, e] { (*at_reference)[static_cast<std::size_t>(e)] = session(reference_gait, e); });
+  }
   for (Epoch& epoch : *epochs)
     tasks.push_back([&, target = &epoch] { target->end_validation = session(target->end_gait, target->index); });
   gaitopt::bench::ParallelFor(static_cast<int>(tasks.size()), settings.jobs, "specific resistance",
@@ -329,6 +340,7 @@ struct Outcome {
   gaitopt::bench::Reference reference;
   bool reference_cached = false;
   std::vector<Epoch> epochs;
+  std::vector<std::vector<Trial>> at_reference;  // per epoch: validation trials at the reference's gait
 };
 
 // Steps 1 and 3-5 of the header comment.
@@ -354,7 +366,8 @@ Status RunComparison(const Settings& settings, const Inputs& inputs, Outcome* ou
   for (const Epoch& epoch : epochs)
     if (!epoch.error.empty())
       return Status::InvalidArgument(epoch.method + " epoch " + std::to_string(epoch.index) + ": " + epoch.error);
-  ValidateEpochs(inputs.grid_config, outcome->start_gait, inputs.physical, settings, &epochs);
+  ValidateEpochs(inputs.grid_config, outcome->start_gait, outcome->reference.gait, inputs.physical, settings, &epochs,
+                 &outcome->at_reference);
   if (Status set = SetRegret(outcome->reference.cost, &epochs); !set.ok()) return set;
   gaitopt::bench::SetConvergence(settings.convergence, &epochs);
   return Status::Ok();
@@ -380,8 +393,11 @@ Status Report(int argc, char** argv, const Settings& settings, const Inputs& inp
                       method["cumulative_regret_sd"].get<std::vector<double>>()});
     out["methods"][summary.method] = std::move(method);
   }
+  const gaitopt::bench::ReferenceSr at_reference = gaitopt::bench::SummariseReferenceSr(outcome.epochs, outcome.at_reference);
+  out["reference"]["specific_resistance"] = gaitopt::bench::ReferenceSrJson(at_reference);
   out["seconds"] = seconds;
   std::cout << gaitopt::bench::MarkdownTable(summaries, pairs, settings.trials, settings.convergence);
+  std::cout << gaitopt::bench::ReferenceSrLine(at_reference, settings.validation_trials);
   const gaitopt::bench::Reference& reference = outcome.reference;
   std::printf("\nreference C* = %.3f ± %.3f (se; mean of %d fresh trials at %s, the best of %zu re-measured grid arms%s); "
               "start gait (prior's best) %s; %zu prior arms, %zu failed; %.0f s\n",

@@ -140,6 +140,39 @@ MethodSummary Summarise(const std::vector<Epoch>& epochs, const std::string& met
   return summary;
 }
 
+ReferenceSr SummariseReferenceSr(const std::vector<Epoch>& epochs, const std::vector<std::vector<Trial>>& at_reference) {
+  std::map<int, double> start;
+  for (const Epoch& epoch : epochs)
+    if (const std::optional<double> sr = MeanSpecificResistance(epoch.start_validation); sr && !start.contains(epoch.index))
+      start[epoch.index] = *sr;
+  ReferenceSr summary;
+  for (std::size_t e = 0; e < at_reference.size(); ++e) {
+    const std::optional<double> sr = MeanSpecificResistance(at_reference[e]);
+    const auto found = start.find(static_cast<int>(e));
+    if (!sr || found == start.end()) continue;
+    summary.sr.push_back(*sr);
+    summary.change_percent.push_back(100.0 * (*sr - found->second) / found->second);
+  }
+  return summary;
+}
+
+std::string ReferenceSrLine(const ReferenceSr& summary, int validation_trials) {
+  if (summary.sr.empty()) return "";
+  return "\nthe reference's gait handed over instead (" + std::to_string(validation_trials) +
+         " validation trials per epoch, on the start gait's robots): SR " + PlusMinus(summary.sr, "%.2f") +
+         ", SR % change median " + Format("%+.1f%%", Median(summary.change_percent)) + ", mean " +
+         PlusMinus(summary.change_percent, "%+.1f") + "%\n";
+}
+
+Json ReferenceSrJson(const ReferenceSr& summary) {
+  const bool any = !summary.sr.empty();
+  return {{"epochs", summary.sr.size()},
+          {"sr", summary.sr},
+          {"sr_change_percent_median", any ? Json(Median(summary.change_percent)) : Json(nullptr)},
+          {"sr_change_percent_mean", any ? Json(Mean(summary.change_percent)) : Json(nullptr)},
+          {"sr_change_percent_sd", any ? Json(Sd(summary.change_percent)) : Json(nullptr)}};
+}
+
 std::string MarkdownTable(const std::vector<MethodSummary>& summaries, const std::vector<PairedComparison>& pairs,
                           int trials, const ConvergenceRule& rule) {
   std::ostringstream table;

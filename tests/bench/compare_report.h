@@ -64,6 +64,18 @@ struct MethodSummary {
 MethodSummary Summarise(const std::vector<Epoch>& epochs, const std::string& method, int trials,
                         const ConvergenceRule& rule);
 
+// The specific resistance that handing over the reference's gait gives: per epoch, its SR (at_reference,
+// by epoch index) and its change against that epoch's start SR, both measured on the epoch's validation
+// robot. What a method that found the best arm would report in the SR columns.
+struct ReferenceSr {
+  std::vector<double> sr, change_percent;  // epochs with both SR values
+};
+ReferenceSr SummariseReferenceSr(const std::vector<Epoch>& epochs, const std::vector<std::vector<Trial>>& at_reference);
+// "\nthe reference's gait handed over instead ...: SR m ± sd, SR % change median ..., mean ...\n", or "" without epochs.
+std::string ReferenceSrLine(const ReferenceSr& summary, int validation_trials);
+// {"epochs", "sr": [...], "sr_change_percent_median", "sr_change_percent_mean", "sr_change_percent_sd"}.
+nlohmann::ordered_json ReferenceSrJson(const ReferenceSr& summary);
+
 // The Markdown table: one row per method, a "wins vs M (p)" column per method.
 std::string MarkdownTable(const std::vector<MethodSummary>& summaries, const std::vector<PairedComparison>& pairs,
                           int trials, const ConvergenceRule& rule);
