@@ -153,6 +153,18 @@ int BestMeanArm(const Posterior& posterior) {
   return best;
 }
 
+// The arm a ucl study recommends (UclOptimizer::Recommendation): of the arms with observations, the one with
+// the highest posterior mean reward (ties: lowest index); the overall best before any observation.
+int RecommendedArm(const Posterior& posterior) {
+  const std::map<int, int> counts = ObservationCounts(posterior);
+  if (counts.empty()) return BestMeanArm(posterior);
+  const json& mean = posterior.snapshot.at("mean_reward");
+  int best = counts.begin()->first;
+  for (const auto& [arm, count] : counts)
+    if (count > 0 && mean.at(arm).get<double>() > mean.at(best).get<double>()) best = arm;
+  return best;
+}
+
 }  // namespace
 
 Result<json> PosteriorJson(storage::ServerStore* store, const std::string& name, int top) {
@@ -183,6 +195,8 @@ Result<json> PosteriorJson(storage::ServerStore* store, const std::string& name,
               {"created_unix_ms", posterior.row.created_unix_ms},
               {"next_t", posterior.snapshot.value("next_t", 1)},
               {"quantile", posterior.snapshot.value("quantile", 0.0)},
+              {"exploration", posterior.snapshot.value("exploration", 1.0)},  // 1 and 0 before the settings existed
+              {"horizon", posterior.snapshot.value("horizon", 0)},
               {"arms_total", grid.arms()},
               {"pending", posterior.snapshot.value("pending", json::array())},
               {"hyperparameters", posterior.hyperparameters},
@@ -311,7 +325,7 @@ Result<json> BestJson(storage::ServerStore* store, const std::string& name) {
   if (!loaded->has_value()) return best;
   const Posterior& posterior = **loaded;
   const ArmGrid grid(posterior.config.space);
-  const int arm = BestMeanArm(posterior);
+  const int arm = RecommendedArm(posterior);
   json chosen = ArmJson(posterior, grid, arm, ObservationCounts(posterior));
   int runs = 0, measured = 0;
   double cost = 0.0, resistance = 0.0;

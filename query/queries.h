@@ -32,12 +32,12 @@ struct TrialFilter {
 Result<nlohmann::json> TrialsJson(storage::ServerStore* store, const std::string& name,
                                   const TrialFilter& filter = {});
 // {"study": name, "best": trial|null}: the completed trial with the lowest cost. A ucl study adds
-// "basis": "posterior_mean" and "posterior_best": the arm with the highest posterior mean reward (see
-// PosteriorJson) with "observed": {"trials", "mean_cost", "mean_specific_resistance"} of its completed
+// "basis": "posterior_mean" and "posterior_best": of the arms with observations, the one with the highest
+// posterior mean reward (any arm before the first; UclOptimizer::Recommendation), as in PosteriorJson, with "observed": {"trials", "mean_cost", "mean_specific_resistance"} of its completed
 // trials; other studies add "basis": "lowest_cost".
 Result<nlohmann::json> BestJson(storage::ServerStore* store, const std::string& name);
 // The newest posterior snapshot of a ucl study: {"study", "trial_count", "created_unix_ms", "next_t",
-// "quantile", "arms_total", "pending": [arm], "hyperparameters": {...}, "order": "ucl_reward descending",
+// "quantile", "exploration", "horizon", "arms_total", "pending": [arm], "hyperparameters": {...}, "order": "ucl_reward descending",
 // "arms": [arm, ...], "best_mean": arm}, `top` arms (all when top < 0) by UCL index, each {"arm",
 // "parameters": {name: value}, "mean_reward", "sd_reward", "ucl_reward", "mean_cost", "observations"}
 // in reward units R = -C. Fails for studies of other algorithms and before the first snapshot.

@@ -54,7 +54,8 @@ class Optimizer {
   // measured by hand (`study tell`). Each optimiser uses it as its method allows (see its header); none
   // counts it as the answer to a point it has out. The point is inside the study's space.
   virtual void Observe(const Point& point, double cost) = 0;
-  // The gait the optimiser would hand over now as its best: ucl's largest posterior mean, nelder-mead's best
+  // The gait the optimiser would hand over now as its best: ucl's largest posterior mean among the arms it
+  // has observed, nelder-mead's best
   // vertex, annealing's current point, random's and grid's best measured gait (MeasuredBest). nullopt
   // before it has anything to recommend.
   virtual std::optional<Point> Recommendation() const = 0;

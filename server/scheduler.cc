@@ -850,6 +850,11 @@ Result<storage::StudyRow> Scheduler::CloneStudy(const std::string& name, const s
     (*at)[key.substr(start)] = value;
     changes += (changes.empty() ? "" : ", ") + key + " = " + value.dump();
   }
+  // A ucl horizon equal to the budget (its default with a prior) follows the clone's budget.
+  const StudyConfig& source = (*found)->config;
+  if (source.algorithm == "ucl" && set.contains("budget") && !set.contains("algorithm.horizon") &&
+      source.ucl.horizon == source.budget && config["algorithm"].is_object())
+    config["algorithm"]["horizon"] = config["budget"];
   Result<storage::StudyRow> created = CreateStudy(config.dump(), now_unix_ms);
   if (!created.ok()) return created.status().Prefixed("study clone: ");
   (void)store_->RecordEvent(ManagementEvent(created->id, "study_cloned",

@@ -163,8 +163,12 @@ Eigen::VectorXd UclOptimizer::StddevGivenPending() const {
   return variance->cwiseMax(0.0).cwiseSqrt();
 }
 
+double UclOptimizer::Quantile(int t) const {
+  return config_.ucl.exploration * UclHorizonWeight(t, config_.ucl.horizon) * UclQuantile(t);
+}
+
 Eigen::VectorXd UclOptimizer::Index(int t) const {
-  return posterior_->mean() + UclQuantile(t) * StddevGivenPending();
+  return posterior_->mean() + Quantile(t) * StddevGivenPending();
 }
 
 std::optional<int> UclOptimizer::NextDesignArm() const {
@@ -504,8 +508,17 @@ std::optional<UclOptimizer::AffineMap> UclOptimizer::Map() const {
 }
 
 std::optional<Point> UclOptimizer::Recommendation() const {
+  const Eigen::VectorXd& mean = posterior().mean();
   Eigen::Index best_arm = 0;
-  posterior().mean().maxCoeff(&best_arm);
+  if (posterior().observations().empty()) {
+    mean.maxCoeff(&best_arm);
+  } else {
+    best_arm = posterior().observations().front().arm;
+    for (const gp::Observation& observation : posterior().observations())
+      if (mean(observation.arm) > mean(best_arm) ||
+          (mean(observation.arm) == mean(best_arm) && observation.arm < best_arm))
+        best_arm = observation.arm;
+  }
   return grid().PointOf(static_cast<int>(best_arm));
 }
 
@@ -538,7 +551,9 @@ std::string UclOptimizer::SnapshotData() const {
   const json header = {{"arms", grid_.arms()},
                        {"observations_total", posterior_->observation_count()},
                        {"next_t", ask_count_ + 1},
-                       {"quantile", UclQuantile(ask_count_ + 1)},
+                       {"quantile", Quantile(ask_count_ + 1)},
+                       {"exploration", config_.ucl.exploration},
+                       {"horizon", config_.ucl.horizon},
                        {"pending", pending_},
                        {"observations", observations},
                        {"steps", steps}};

@@ -30,8 +30,9 @@
 // cost.noise_sd and the scatter of repeated arms) from the current values and fit_starts - 1 seeded draws
 // (seed + n), and the posterior is rebuilt. A fit that fails keeps the old values.
 //
-// Proposals. At the t-th Ask (t = 1, 2, ...), Q_a = mu_a + sigma_a * PhiInverse(1 - 1/(K t)), K =
-// sqrt(2 pi e) (UclQuantile), with mu and sigma the posterior of the standardised reward; sigma is
+// Proposals. At the t-th Ask (t = 1, 2, ...), Q_a = mu_a + c * w_t * sigma_a * PhiInverse(1 - 1/(K t)), K =
+// sqrt(2 pi e) (UclQuantile), c = exploration, w_t = UclHorizonWeight(t, horizon) (c = 1 and horizon 0 are
+// the paper's index; README "The ucl optimiser" says why a prior study's horizon is its budget), with mu and sigma the posterior of the standardised reward; sigma is
 // conditioned on the pending arms (asked, not yet told or failed) as if observed at the current mean
 // (GridPosterior::VarianceGivenPending). A pending arm is also not proposed again while any arm is not
 // pending: N agents asking at once get N different arms. Policy "argmax" takes the largest Q, ties drawn
@@ -75,7 +76,8 @@ class UclOptimizer : public Optimizer {
   void Tell(const Point& point, double cost) override;
   void TellFailed(const Point& point) override;
   void Observe(const Point& point, double cost) override;
-  // The arm of the largest posterior mean reward.
+  // Of the arms with observations, the one of the largest posterior mean reward (ties: the lowest index);
+  // before the first observation, the largest over the grid.
   std::optional<Point> Recommendation() const override;
   // observation_count, HyperparametersJson() and SnapshotData().
   std::optional<ModelSnapshot> Snapshot() const override;
@@ -91,6 +93,8 @@ class UclOptimizer : public Optimizer {
   // index Q the Ask at step t would rank the arms by.
   Eigen::VectorXd StddevGivenPending() const;
   Eigen::VectorXd Index(int t) const;
+  // The multiplier of sigma in Q at step t: exploration * UclQuantile(t).
+  double Quantile(int t) const;
 
   const gp::GridPosterior& posterior() const { return *posterior_; }
   const ArmGrid& grid() const { return grid_; }

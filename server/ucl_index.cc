@@ -40,6 +40,11 @@ double InverseNormalCdf(double p) {
   return x - u / (1.0 + x * u / 2.0);
 }
 
+double UclHorizonWeight(int t, int horizon) {
+  if (horizon <= 0) return 1.0;
+  return std::max(0.0, static_cast<double>(horizon - t + 1) / static_cast<double>(horizon));
+}
+
 double UclQuantile(int t) {
   const double k = std::sqrt(2.0 * std::numbers::pi * std::numbers::e);
   return InverseNormalCdf(1.0 - 1.0 / (k * static_cast<double>(t)));

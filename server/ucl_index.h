@@ -11,4 +11,9 @@ double InverseNormalCdf(double p);
 // PhiInverse(1 - 1/(K t)) with K = sqrt(2 pi e); requires t >= 1.
 double UclQuantile(int t);
 
+// The weight of the exploration term at step t of a study with horizon H: max(0, (H - t + 1) / H), which
+// falls from 1 at the first ask to 1/H at the H-th and is 0 after it; 1 at every step when H is 0 (the
+// paper's index). Requires t >= 1 and H >= 0.
+double UclHorizonWeight(int t, int horizon);
+
 }  // namespace gaitopt::server

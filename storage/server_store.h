@@ -24,7 +24,7 @@ class Database;
 class Transaction;
 }
 
-inline constexpr int kSchemaVersion = 8;
+inline constexpr int kSchemaVersion = 9;
 
 enum class TrialState { kIssued, kCompleted, kFailed, kAbandoned };
 const char* TrialStateName(TrialState state);  // "issued", "completed", "failed", "abandoned"

@@ -213,6 +213,8 @@ void CheckUcl(Checker& c, const StudyConfig& config) {
   const UclSettings& settings = config.ucl;
   c.OneOf("algorithm.policy", settings.policy, {"argmax", "softmax"});
   c.Range("algorithm.temperature", settings.temperature, 0.0, 1e3, true);
+  c.Range("algorithm.exploration", settings.exploration, 0.0, 10.0);
+  c.Range("algorithm.horizon", settings.horizon, 0, 1000000);
   c.Range("algorithm.refit_every", settings.refit_every, 0, 100000);
   c.Range("algorithm.fit_starts", settings.fit_starts, 5, 100);
   c.OneOf("algorithm.prior_model", settings.prior_model, {"affine", "plain"});
@@ -224,6 +226,8 @@ void WriteUcl(const StudyConfig& config, json* algorithm) {
   if (config.algorithm != "ucl") return;
   (*algorithm)["policy"] = config.ucl.policy;
   if (config.ucl.policy == "softmax") (*algorithm)["temperature"] = config.ucl.temperature;
+  (*algorithm)["exploration"] = config.ucl.exploration;
+  (*algorithm)["horizon"] = config.ucl.horizon;
   (*algorithm)["refit_every"] = config.ucl.refit_every;
   (*algorithm)["fit_starts"] = config.ucl.fit_starts;
   (*algorithm)["prior_model"] = config.ucl.prior_model;

@@ -81,6 +81,13 @@ struct UclSettings {
   // drawn with probability proportional to exp((Q - max Q) / temperature), from the study's seed.
   std::string policy = "argmax";
   double temperature = 0.1;  // softmax only; in standardised reward units, > 0
+  // Q = mu + exploration * w_t * sigma * PhiInverse(1 - 1/(K t)), w_t = UclHorizonWeight(t, horizon)
+  // (server/ucl_index.h): with horizon H > 0 the exploration term falls linearly to 0 at ask H; 0 keeps it
+  // (the paper's UCL, with exploration 1). -1 until ParseStudy resolves it: the budget with a prior study,
+  // 0 without (README "The ucl optimiser" says why). Studies stored before these settings existed have 1
+  // and 0 (schema v9).
+  double exploration = 1.0;
+  int horizon = -1;
   int refit_every = 1;       // 0: never refit the hyper-parameters; k: refit after every k-th observation
   int fit_starts = 5;        // L-BFGS starts of every hyper-parameter fit (prior and refits)
   // With a prior study: "affine" (robot = rho * sim + b + discrepancy) or "plain" (the paper's: the

@@ -101,7 +101,7 @@ const std::set<std::string>& AnnealingKeys() {
   return keys;
 }
 const std::set<std::string>& UclKeys() {
-  static const std::set<std::string> keys = {"policy",     "temperature", "refit_every",
+  static const std::set<std::string> keys = {"policy",     "temperature", "exploration", "horizon", "refit_every",
                                              "fit_starts", "prior_model", "initial_design"};
   return keys;
 }
@@ -265,9 +265,11 @@ void ReadUcl(Reader& r, const json& algorithm, StudyConfig* config) {
   if (settings.policy != "softmax" && algorithm.contains("temperature"))
     return r.Fail("algorithm.temperature", "is only meaningful with policy softmax");
   settings.temperature = r.Number(algorithm, "temperature", "algorithm", defaults.temperature);
+  settings.exploration = r.Number(algorithm, "exploration", "algorithm", defaults.exploration);
   settings.refit_every = r.Integer(algorithm, "refit_every", "algorithm", defaults.refit_every);
   settings.fit_starts = r.Integer(algorithm, "fit_starts", "algorithm", defaults.fit_starts);
   settings.prior_model = r.String(algorithm, "prior_model", "algorithm", defaults.prior_model);
+  settings.horizon = r.Integer(algorithm, "horizon", "algorithm", config->prior_study ? config->budget : 0);
   // Without a prior, 2 d space-filling arms (no more than the grid has) before the first model.
   const std::int64_t design = config->prior_study ? 0 : std::min<std::int64_t>(2 * config->space.size(), config->GridSize());
   settings.initial_design = r.Integer(algorithm, "initial_design", "algorithm", static_cast<int>(design));

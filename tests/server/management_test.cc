@@ -161,6 +161,29 @@ TEST_F(ManagementTest, CloneReplacesDottedKeysAndRefusesWhatTheStudyFileWould) {
   EXPECT_EQ(Ask("study.list", json::object())->at("studies").size(), 2u);  // no half-made clones
 }
 
+// A ucl horizon equal to the budget (the default with a prior) follows a clone's new budget; another one, or
+// one the clone sets, is the clone's.
+TEST_F(ManagementTest, CloneOfAUclStudyCarriesItsHorizonWithItsBudget) {
+  json ucl = json::parse(R"({"name": "h", "budget": 8, "algorithm": {"name": "ucl", "seed": 7, "horizon": 8},
+    "space": [{"name": "duty", "lower": 0.2, "upper": 0.8, "steps": 5},
+              {"name": "sweep_rad", "lower": 0.5, "upper": 2.0, "steps": 4}],
+    "gait": {"frequency_hz": 3.4, "offset_rad": 0.0},
+    "trial": {"duration_s": 10, "sample_rate_hz": 100, "settle_s": 2, "lease_grace_s": 5}})");
+  ASSERT_TRUE(Ask("study.create", {{"study", ucl}}).ok());
+  ucl["name"] = "h5";
+  ucl["algorithm"]["horizon"] = 5;
+  ASSERT_TRUE(Ask("study.create", {{"study", ucl}}).ok());
+  const auto horizon_of = [&](const std::string& from, const json& set) {
+    Result<json> cloned = Ask("study.clone", {{"name", from}, {"new_name", from + "-clone"}, {"set", set}});
+    EXPECT_TRUE(cloned.ok()) << cloned.message();
+    return cloned.ok() ? cloned->at("study").at("config").at("algorithm").at("horizon").get<int>() : -1;
+  };
+  EXPECT_EQ(horizon_of("h", {{"budget", 12}}), 12);
+  EXPECT_EQ(horizon_of("h5", {{"budget", 12}}), 5);
+  ASSERT_TRUE(Ask("study.delete", {{"name", "h-clone"}, {"yes", true}}).ok());
+  EXPECT_EQ(horizon_of("h", {{"budget", 12}, {"algorithm.horizon", 3}}), 3);
+}
+
 TEST_F(ManagementTest, DeleteRemovesAStudyWithItsDataButNotARunningOneOrAPrior) {
   RunOne("a", 1);
   WorkDecision running = Request("a", 2);

@@ -40,5 +40,21 @@ TEST(UclQuantile, MatchesScipyAndGrowsWithTime) {
   }
 }
 
+// The exploration weight of a horizon H: 1 at the first ask, down by 1/H per ask, 1/H at ask H, 0 after
+// it and for every later ask; no horizon keeps it at 1.
+TEST(UclHorizonWeight, FallsLinearlyToZeroAtTheHorizon) {
+  EXPECT_EQ(UclHorizonWeight(1, 20), 1.0);
+  EXPECT_DOUBLE_EQ(UclHorizonWeight(6, 20), 0.75);
+  EXPECT_DOUBLE_EQ(UclHorizonWeight(20, 20), 0.05);
+  EXPECT_EQ(UclHorizonWeight(21, 20), 0.0);
+  EXPECT_EQ(UclHorizonWeight(500, 20), 0.0);
+  for (int t : {1, 7, 1000}) EXPECT_EQ(UclHorizonWeight(t, 0), 1.0);
+  double previous = 2.0;
+  for (int t = 1; t <= 30; ++t) {
+    EXPECT_LE(UclHorizonWeight(t, 25), previous);
+    previous = UclHorizonWeight(t, 25);
+  }
+}
+
 }  // namespace
 }  // namespace gaitopt::server

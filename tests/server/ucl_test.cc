@@ -71,11 +71,25 @@ PriorData GridPrior(int repeats) {
 
 // --- The index and the proposals -----------------------------------------------------------------------
 
-TEST(UclIndex, AskAtStepTIsTheArgmaxOfMeanPlusSdTimesUclQuantileOfAnIndependentSolve) {
+// Q = mu + exploration * UclHorizonWeight(t, horizon) * PhiInverse(1 - 1/(K t)) * sigma, for the defaults
+// (the paper's index without a prior), pure exploitation, and horizons that weigh step 5 by 1/2 and by 0.
+struct IndexCase {
+  std::optional<double> exploration;
+  std::optional<int> horizon;
+};
+class UclIndexTest : public ::testing::TestWithParam<IndexCase> {};
+
+TEST_P(UclIndexTest, AskAtStepTIsTheArgmaxOfMeanPlusSdTimesTheQuantileOfAnIndependentSolve) {
   json study = UclStudy();
   study["algorithm"]["initial_design"] = 0;
   study["algorithm"]["refit_every"] = 0;
+  if (GetParam().exploration) study["algorithm"]["exploration"] = *GetParam().exploration;
+  if (GetParam().horizon) study["algorithm"]["horizon"] = *GetParam().horizon;
   const StudyConfig config = MustParse(study);
+  const double exploration = GetParam().exploration.value_or(UclSettings{}.exploration);
+  const int horizon = GetParam().horizon.value_or(0);
+  ASSERT_EQ(config.ucl.exploration, exploration);
+  ASSERT_EQ(config.ucl.horizon, horizon);
   std::unique_ptr<UclOptimizer> ucl = MustCreate(config);
   ASSERT_TRUE(ucl);
   const ArmGrid grid(config.space);
@@ -111,7 +125,9 @@ TEST(UclIndex, AskAtStepTIsTheArgmaxOfMeanPlusSdTimesUclQuantileOfAnIndependentS
   ASSERT_TRUE(reference.ok()) << reference.message();
   const int t = 5;
   ASSERT_EQ(ucl->ask_count() + 1, t);
-  const Eigen::VectorXd q = reference->mean + UclQuantile(t) * reference->variance.cwiseSqrt();
+  const double weight = horizon == 8 ? 0.5 : horizon == 4 ? 0.0 : 1.0;  // (H - t + 1) / H, at least 0
+  ASSERT_EQ(UclHorizonWeight(t, horizon), weight);
+  const Eigen::VectorXd q = reference->mean + exploration * weight * UclQuantile(t) * reference->variance.cwiseSqrt();
   const Eigen::VectorXd index = ucl->Index(t);
   int expected = 0;
   for (int arm = 0; arm < grid.arms(); ++arm) {
@@ -122,6 +138,10 @@ TEST(UclIndex, AskAtStepTIsTheArgmaxOfMeanPlusSdTimesUclQuantileOfAnIndependentS
   ASSERT_TRUE(next.has_value());
   EXPECT_EQ(*next, grid.PointOf(expected));
 }
+
+INSTANTIATE_TEST_SUITE_P(ExplorationAndHorizon, UclIndexTest,
+                         ::testing::Values(IndexCase{std::nullopt, std::nullopt}, IndexCase{1.0, 0}, IndexCase{0.0, 0},
+                                           IndexCase{0.5, 8}, IndexCase{1.0, 4}));
 
 TEST(UclIndex, EightSimultaneousAsksGetEightDifferentArms) {
   std::unique_ptr<UclOptimizer> ucl = MustCreate(MustParse(UclStudy("ucl", "sim")), GridPrior(1));
@@ -619,20 +639,54 @@ TEST(UclPrior, APriorStudyWithNoUsableTrialsIsRefused) {
   return ::testing::AssertionSuccess();
 }
 
+// The recommendation is an arm the study ran: here the posterior mean peaks at an arm between two good
+// ones that were run, and the recommendation is the better of those two by posterior mean.
+TEST(UclRecommendation, IsTheBestPosteriorMeanAmongTheArmsRun) {
+  json study = UclStudy();
+  study["algorithm"]["initial_design"] = 0;
+  study["algorithm"]["refit_every"] = 0;
+  const StudyConfig config = MustParse(study);
+  std::unique_ptr<UclOptimizer> ucl = MustCreate(config);
+  ASSERT_TRUE(ucl);
+  const ArmGrid grid(config.space);
+  const int left = grid.ArmOf({0, 1}), right = grid.ArmOf({2, 1}), far = grid.ArmOf({4, 3});
+  ucl->Observe(grid.PointOf(left), -10.0);
+  ucl->Observe(grid.PointOf(right), -10.2);
+  ucl->Observe(grid.PointOf(far), 0.0);
+  const Eigen::VectorXd& mean = ucl->posterior().mean();
+  Eigen::Index overall = 0;
+  mean.maxCoeff(&overall);
+  ASSERT_NE(overall, left);  // the case this test is about: the overall best mean was never run
+  ASSERT_NE(overall, right);
+  ASSERT_NE(overall, far);
+  const int expected = mean(right) > mean(left) ? right : left;
+  EXPECT_EQ(ucl->Recommendation(), grid.PointOf(expected));
+  // Before any result: the best arm over the grid (here every arm ties at the prior mean 0: arm 0).
+  std::unique_ptr<UclOptimizer> fresh = MustCreate(config);
+  ASSERT_TRUE(fresh);
+  EXPECT_EQ(fresh->Recommendation(), grid.PointOf(0));
+}
+
 TEST(UclSettings, DefaultsAreFilledInAndRoundTrip) {
   const StudyConfig config = MustParse(UclStudy());
   EXPECT_EQ(config.ucl.policy, "argmax");
   EXPECT_EQ(config.ucl.refit_every, 1);
   EXPECT_EQ(config.ucl.fit_starts, 5);
   EXPECT_EQ(config.ucl.prior_model, "affine");
+  EXPECT_EQ(config.ucl.exploration, 1.0);
+  EXPECT_EQ(config.ucl.horizon, 0);         // without a prior: the paper's index
+  EXPECT_EQ(MustParse(UclStudy("ucl", "sim")).ucl.horizon, 12);  // with one: the budget
   EXPECT_EQ(config.ucl.initial_design, 4);  // 2 d without a prior
   EXPECT_EQ(MustParse(UclStudy("ucl", "sim")).ucl.initial_design, 0);
   json study = UclStudy();
-  study["algorithm"].update({{"policy", "softmax"}, {"temperature", 0.5}, {"refit_every", 4}, {"fit_starts", 8}});
+  study["algorithm"].update(
+      {{"policy", "softmax"}, {"temperature", 0.5}, {"exploration", 1.25}, {"horizon", 30}, {"refit_every", 4}, {"fit_starts", 8}});
   const StudyConfig softmax = MustParse(study);
   const StudyConfig again = MustParse(json::parse(StudyToJson(softmax)));
   EXPECT_EQ(again.ucl.policy, "softmax");
   EXPECT_EQ(again.ucl.temperature, 0.5);
+  EXPECT_EQ(again.ucl.exploration, 1.25);
+  EXPECT_EQ(again.ucl.horizon, 30);
   EXPECT_EQ(again.ucl.refit_every, 4);
   EXPECT_EQ(again.ucl.fit_starts, 8);
 }
@@ -648,6 +702,10 @@ TEST(UclSettings, BadSettingsAreRefusedByName) {
   json softmax = with("policy", "softmax");
   softmax["algorithm"]["temperature"] = 0.0;
   EXPECT_TRUE(RefusedWith(softmax, "algorithm.temperature", "must be in (0, 1000]"));
+  EXPECT_TRUE(RefusedWith(with("exploration", -0.1), "algorithm.exploration", "must be in [0, 10]"));
+  EXPECT_TRUE(RefusedWith(with("exploration", "wide"), "algorithm.exploration", "number"));
+  EXPECT_TRUE(RefusedWith(with("horizon", -2), "algorithm.horizon", "must be in [0, 1000000]"));
+  EXPECT_TRUE(RefusedWith(with("horizon", 2.5), "algorithm.horizon", "integer"));
   EXPECT_TRUE(RefusedWith(with("refit_every", -1), "algorithm.refit_every", "must be in [0, 100000]"));
   EXPECT_TRUE(RefusedWith(with("fit_starts", 2), "algorithm.fit_starts", "must be in [5, 100]"));
   EXPECT_TRUE(RefusedWith(with("refit", 2), "algorithm.refit", "unknown key"));

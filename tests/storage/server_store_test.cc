@@ -2,6 +2,7 @@
 #include "storage/detail/schema.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <sqlite3.h>
 #include <unistd.h>
 
@@ -341,6 +342,48 @@ TEST_P(ServerStoreFileTest, VersionSixDatabaseGetsItsTrialCountsOnMigration) {
   ASSERT_TRUE(counts.ok()) << counts.message();
   EXPECT_EQ(counts->issued, 2);
   EXPECT_EQ(counts->completed, 1);
+}
+
+// v9: a ucl study stored before algorithm.exploration and algorithm.horizon existed ran the paper's index,
+// and says so after the migration; one that states it, and the other algorithms' studies, keep their config unchanged.
+TEST_P(ServerStoreFileTest, VersionEightUclStudiesKeepThePapersIndexOnMigration) {
+  const auto create = [&](const std::string& name, const std::string& algorithm, const std::string& config) {
+    StudyRow study;
+    study.name = name;
+    study.config_json = config;
+    study.algorithm = algorithm;
+    study.seed = 7;
+    study.budget = 10;
+    study.created_unix_ms = 1000;
+    Result<StudyRow> created = store_->CreateStudy(study);
+    EXPECT_TRUE(created.ok()) << created.message();
+    return created.ok() ? created->id : 0;
+  };
+  const std::string old_ucl = R"({"name":"old","algorithm":{"name":"ucl","policy":"argmax","refit_every":1},"budget":10})";
+  const std::string stated = R"({"name":"stated","algorithm":{"name":"ucl","exploration":0.25,"horizon":30}})";
+  const std::string random = R"({"name":"random","algorithm":{"name":"random"}})";
+  const std::int64_t old_id = create("old", "ucl", old_ucl);
+  const std::int64_t stated_id = create("stated", "ucl", stated);
+  const std::int64_t random_id = create("random", "random", random);
+  store_.reset();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "PRAGMA user_version=8", nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  sqlite3_close(db);
+  store_ = Open();
+  ASSERT_NE(store_, nullptr);
+  EXPECT_EQ(store_->schema_version(), kSchemaVersion);
+  const auto config_of = [&](std::int64_t id) {
+    Result<std::optional<StudyRow>> row = store_->FindStudyById(id);
+    EXPECT_TRUE(row.ok() && row->has_value());
+    return row.ok() && row->has_value() ? nlohmann::json::parse((*row)->config_json) : nlohmann::json();
+  };
+  nlohmann::json expected = nlohmann::json::parse(old_ucl);
+  expected["algorithm"]["exploration"] = 1.0;
+  expected["algorithm"]["horizon"] = 0;
+  EXPECT_EQ(config_of(old_id), expected);
+  EXPECT_EQ(config_of(stated_id), nlohmann::json::parse(stated));
+  EXPECT_EQ(config_of(random_id), nlohmann::json::parse(random));
 }
 
 // Group commit: what the methods store inside a batch is seen by another connection only once the
