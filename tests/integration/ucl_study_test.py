@@ -83,8 +83,10 @@ def main(cluster):
 
     best = cluster.cli_json("best", "ucl")
     assert best["basis"] == "posterior_mean", best
-    best_mean = max(arm["mean_reward"] for arm in posterior["arms"])
-    assert best["posterior_best"]["mean_reward"] == best_mean
+    # The recommendation: the best posterior mean among the arms the study ran.
+    best_run = max((arm for arm in posterior["arms"] if arm["observations"] > 0), key=lambda arm: arm["mean_reward"])
+    assert best["posterior_best"]["arm"] == best_run["arm"], (best["posterior_best"], best_run)
+    assert best["posterior_best"]["observed"]["trials"] >= 1
     assert "posterior mean" in cluster.cli("best", "ucl").stdout
 
 
