@@ -3,6 +3,10 @@
 #include <cstdlib>
 #include <string_view>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 // The vector helpers below are always inlined, so the ABI of passing a 32-byte vector by value (which GCC
 // warns differs with and without AVX) never applies.
 #pragma GCC diagnostic ignored "-Wpsabi"
@@ -209,8 +213,8 @@ extern "C" [[gnu::target("avx2")]] Quad _ZGVdN4v_exp(Quad x);
       const Quad difference = *reinterpret_cast<const Quad*>(grid + d * stride + begin + i) - x[d];
       sum += difference * difference;
     }
-    Quad r;
-    for (int lane = 0; lane < 4; ++lane) r[lane] = __builtin_sqrt(sum[lane]);
+    // One vsqrtpd (correctly rounded, as the scalar sqrt is) rather than four scalar ones and the lane moves.
+    const Quad r = reinterpret_cast<Quad>(_mm256_sqrt_pd(reinterpret_cast<__m256d>(sum)));
     *reinterpret_cast<Quad*>(out + i) = signal_variance * (1.0 + r + r * r * third) * _ZGVdN4v_exp(-r);
   }
   for (; i < count; ++i) {
