@@ -171,12 +171,23 @@ Eigen::VectorXd UclOptimizer::Index(int t) const {
   return posterior_->mean() + Quantile(t) * StddevGivenPending();
 }
 
+bool UclOptimizer::Excluded(int arm) const {
+  const auto failed = failures_.find(arm);
+  if (failed == failures_.end()) return false;
+  const auto observations = std::count_if(rewards_.begin(), rewards_.end(), [arm](const auto& entry) { return entry.first == arm; });
+  return failed->second > observations;
+}
+
+void UclOptimizer::CountFailure(int arm) {
+  if (config_.ucl.failed_arms == "exclude") ++failures_[arm];
+}
+
 std::optional<int> UclOptimizer::NextDesignArm() const {
   if (static_cast<std::size_t>(ask_count_) > design_.size()) return std::nullopt;
   for (int arm : design_) {
     const auto same = [arm](const auto& entry) { return entry.first == arm; };
     if (std::find(pending_.begin(), pending_.end(), arm) == pending_.end() &&
-        std::none_of(rewards_.begin(), rewards_.end(), same))
+        std::none_of(rewards_.begin(), rewards_.end(), same) && !Excluded(arm))
       return arm;
   }
   return std::nullopt;
@@ -184,9 +195,14 @@ std::optional<int> UclOptimizer::NextDesignArm() const {
 
 int UclOptimizer::ChooseByIndex() {
   const Eigen::VectorXd q = Index(ask_count_);
-  // Pending arms are out of the running while any arm is not pending (see the header).
+  // Pending arms are out of the running while any arm is not pending, excluded failed ones while any arm
+  // is not excluded (see the header): with every other arm pending, a pending one is asked again.
   std::vector<bool> eligible(static_cast<std::size_t>(grid_.arms()), true);
+  for (const auto& [arm, count] : failures_)
+    if (Excluded(arm)) eligible[static_cast<std::size_t>(arm)] = false;
+  const std::vector<bool> without_failed = eligible;
   for (int arm : pending_) eligible[static_cast<std::size_t>(arm)] = false;
+  if (std::find(eligible.begin(), eligible.end(), true) == eligible.end()) eligible = without_failed;
   if (std::find(eligible.begin(), eligible.end(), true) == eligible.end()) eligible.assign(eligible.size(), true);
   const int best = ChooseLargest(q, eligible, &rng_);
   if (config_.ucl.policy != "softmax") return best;
@@ -229,6 +245,7 @@ void UclOptimizer::Tell(const Point& point, double cost) {
     steps_.push_back({'t', *arm, static_cast<int>(rewards_.size()), -cost});
   } else {
     steps_.push_back({'f', *arm, 0, 0.0});
+    CountFailure(*arm);
   }
   (void)posterior_->CachePendingColumns(pending_);  // drops the released arm's column
   PublishLive();
@@ -239,6 +256,7 @@ void UclOptimizer::TellFailed(const Point& point) {
   if (!arm) return;
   ReleasePending(*arm);
   steps_.push_back({'f', *arm, 0, 0.0});
+  CountFailure(*arm);
   (void)posterior_->CachePendingColumns(pending_);
   PublishLive();
 }

@@ -40,7 +40,10 @@
 // exp((Q_a - max Q) / temperature). Ask never runs out; the budget ends the study.
 //
 // Tell standardises the reward and conditions the posterior; it releases one pending instance of the arm.
-// TellFailed only releases the pending arm. A cost that is not finite is treated as a failure. Observe
+// TellFailed releases the pending arm and, with failed_arms "exclude" (the default), counts against it: an
+// arm whose failed trials outnumber its observations is not proposed (nor as a space-filling start) while
+// another arm is not excluded, even pending, so a gait the robot cannot run is not tried again and again;
+// a later result at it (a queued or hand-entered one) brings it back. A cost that is not finite is treated as a failure. Observe
 // conditions the posterior on a gait it did not propose (on the arm nearest it; the scheduler accepts
 // only gaits on the grid) and releases nothing.
 //
@@ -49,6 +52,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -100,6 +104,9 @@ class UclOptimizer : public Optimizer {
   const ArmGrid& grid() const { return grid_; }
   const std::vector<int>& pending() const { return pending_; }
   int ask_count() const { return ask_count_; }
+  // failed_arms "exclude": the arm's failed trials outnumber its observations (it is not proposed while
+  // another arm can be).
+  bool Excluded(int arm) const;
   double reward_mean() const { return reward_mean_; }
   double reward_sd() const { return reward_sd_; }
 
@@ -163,6 +170,7 @@ class UclOptimizer : public Optimizer {
   // Installs a computed model: its posterior, with the observations after `version` conditioned on again.
   void Install(int version, Model& model);
   std::optional<int> NextDesignArm() const;
+  void CountFailure(int arm);
   int ChooseByIndex();
   nlohmann::json KernelJson(const gp::MaternHyper& hyper) const;
   bool Affine() const;
@@ -186,6 +194,7 @@ class UclOptimizer : public Optimizer {
   std::vector<std::pair<int, double>> rewards_;  // every observation, raw reward, in Tell order
   std::vector<int> pending_;                     // asked and not yet told, in ask order (repeats allowed)
   std::vector<int> design_;                      // the space-filling start (no prior)
+  std::map<int, int> failures_;                  // failed trials per arm (failed_arms "exclude")
   std::vector<Step> steps_;
   int ask_count_ = 0;
   SplitMix64 rng_;

@@ -215,6 +215,7 @@ void CheckUcl(Checker& c, const StudyConfig& config) {
   c.Range("algorithm.temperature", settings.temperature, 0.0, 1e3, true);
   c.Range("algorithm.exploration", settings.exploration, 0.0, 10.0);
   c.Range("algorithm.horizon", settings.horizon, 0, 1000000);
+  c.OneOf("algorithm.failed_arms", settings.failed_arms, {"exclude", "retry"});
   c.Range("algorithm.refit_every", settings.refit_every, 0, 100000);
   c.Range("algorithm.fit_starts", settings.fit_starts, 5, 100);
   c.OneOf("algorithm.prior_model", settings.prior_model, {"affine", "plain"});
@@ -228,6 +229,7 @@ void WriteUcl(const StudyConfig& config, json* algorithm) {
   if (config.ucl.policy == "softmax") (*algorithm)["temperature"] = config.ucl.temperature;
   (*algorithm)["exploration"] = config.ucl.exploration;
   (*algorithm)["horizon"] = config.ucl.horizon;
+  (*algorithm)["failed_arms"] = config.ucl.failed_arms;
   (*algorithm)["refit_every"] = config.ucl.refit_every;
   (*algorithm)["fit_starts"] = config.ucl.fit_starts;
   (*algorithm)["prior_model"] = config.ucl.prior_model;

@@ -88,6 +88,10 @@ struct UclSettings {
   // and 0 (schema v9).
   double exploration = 1.0;
   int horizon = -1;
+  // "exclude": an arm whose failed trials outnumber its results is not proposed again while another arm
+  // can be (a gait the robot cannot run, or stops for safety, is not tried again and again); "retry": a
+  // failure only frees the arm. Studies stored before the setting existed have "retry" (schema v9).
+  std::string failed_arms = "exclude";
   int refit_every = 1;       // 0: never refit the hyper-parameters; k: refit after every k-th observation
   int fit_starts = 5;        // L-BFGS starts of every hyper-parameter fit (prior and refits)
   // With a prior study: "affine" (robot = rho * sim + b + discrepancy) or "plain" (the paper's: the

@@ -171,9 +171,9 @@ END;
     R"sql(
 ALTER TABLE model_updates ADD COLUMN plan TEXT NOT NULL DEFAULT '';
 )sql",
-    // v9: ucl's algorithm.exploration and algorithm.horizon settings. A study stored before they existed
-    // ran the paper's index (exploration 1, horizon 0); it says so, so that its replay after a restart
-    // proposes what it proposed.
+    // v9: ucl's algorithm.exploration, algorithm.horizon and algorithm.failed_arms settings. A study
+    // stored before they existed ran the paper's index (exploration 1, horizon 0) and proposed failed arms
+    // again ("retry"); it says so, so that its replay after a restart proposes what it proposed.
     R"sql(
 UPDATE studies SET config_json = json_set(config_json, '$.algorithm.exploration', 1.0)
 WHERE algorithm = 'ucl' AND json_valid(config_json)
@@ -183,6 +183,10 @@ UPDATE studies SET config_json = json_set(config_json, '$.algorithm.horizon', 0)
 WHERE algorithm = 'ucl' AND json_valid(config_json)
   AND json_type(config_json, '$.algorithm') = 'object'
   AND json_type(config_json, '$.algorithm.horizon') IS NULL;
+UPDATE studies SET config_json = json_set(config_json, '$.algorithm.failed_arms', 'retry')
+WHERE algorithm = 'ucl' AND json_valid(config_json)
+  AND json_type(config_json, '$.algorithm') = 'object'
+  AND json_type(config_json, '$.algorithm.failed_arms') IS NULL;
 )sql",
 };
 

@@ -153,7 +153,9 @@ TEST(UclIndex, EightSimultaneousAsksGetEightDifferentArms) {
 }
 
 TEST(UclIndex, TellReleasesThePendingArmAndTellFailedReleasesItWithoutAnObservation) {
-  const StudyConfig config = MustParse(UclStudy());
+  json study = UclStudy();
+  study["algorithm"]["failed_arms"] = "retry";  // a failure only frees the arm
+  const StudyConfig config = MustParse(study);
   std::unique_ptr<UclOptimizer> ucl = MustCreate(config);
   ASSERT_TRUE(ucl);
   const Point first = ucl->Ask().value();
@@ -169,6 +171,36 @@ TEST(UclIndex, TellReleasesThePendingArmAndTellFailedReleasesItWithoutAnObservat
   ucl->Tell(other, -3.0);
   EXPECT_EQ(ucl->pending().size(), 1u);
   EXPECT_EQ(ucl->posterior().observation_count(), 1);
+}
+
+// failed_arms "exclude" (the default): the prior's best arm, the unique argmax, fails and is not proposed
+// again while another arm can be, not even when every other arm is pending (one is then asked twice); a
+// result at it brings it
+// back. With "retry" the same failure only frees it: it is proposed again before every other arm is out.
+TEST(UclFailedArms, AnArmThatFailedMoreThanItRanIsNotProposedAgain) {
+  for (const std::string mode : {"exclude", "retry"}) {
+    SCOPED_TRACE(mode);
+    json study = UclStudy("ucl", "sim");
+    study["algorithm"]["failed_arms"] = mode;
+    const StudyConfig config = MustParse(study);
+    EXPECT_EQ(config.ucl.failed_arms, mode);
+    std::unique_ptr<UclOptimizer> ucl = MustCreate(config, GridPrior(1));
+    ASSERT_TRUE(ucl);
+    const ArmGrid grid(config.space);
+    const Point best = ucl->Ask().value();
+    const int best_arm = grid.NearestArm(best).value();
+    EXPECT_EQ(best, grid.PointOf(grid.ArmOf({2, 2})));  // the prior's best: duty 0.5, sweep 1.5
+    ucl->TellFailed(best);
+    EXPECT_EQ(ucl->Excluded(best_arm), mode == "exclude");
+    std::set<Point> asked;
+    for (int i = 1; i < grid.arms(); ++i) asked.insert(ucl->Ask().value());  // distinct arms, all pending
+    EXPECT_EQ(asked.size(), static_cast<std::size_t>(grid.arms() - 1));
+    EXPECT_EQ(asked.contains(best), mode == "retry");
+    if (mode == "retry") continue;
+    EXPECT_NE(ucl->Ask().value(), best);  // nothing else is free: a pending arm again, not the failed one
+    ucl->Observe(best, CostAt(best));     // it ran after all (a hand-entered result): one of each
+    EXPECT_FALSE(ucl->Excluded(best_arm));
+  }
 }
 
 TEST(UclIndex, AnObservedGaitConditionsThePosteriorAndReleasesNoPendingArm) {
@@ -675,6 +707,7 @@ TEST(UclSettings, DefaultsAreFilledInAndRoundTrip) {
   EXPECT_EQ(config.ucl.prior_model, "affine");
   EXPECT_EQ(config.ucl.exploration, 1.0);
   EXPECT_EQ(config.ucl.horizon, 0);         // without a prior: the paper's index
+  EXPECT_EQ(config.ucl.failed_arms, "exclude");
   EXPECT_EQ(MustParse(UclStudy("ucl", "sim")).ucl.horizon, 12);  // with one: the budget
   EXPECT_EQ(config.ucl.initial_design, 4);  // 2 d without a prior
   EXPECT_EQ(MustParse(UclStudy("ucl", "sim")).ucl.initial_design, 0);
@@ -705,6 +738,7 @@ TEST(UclSettings, BadSettingsAreRefusedByName) {
   EXPECT_TRUE(RefusedWith(with("exploration", -0.1), "algorithm.exploration", "must be in [0, 10]"));
   EXPECT_TRUE(RefusedWith(with("exploration", "wide"), "algorithm.exploration", "number"));
   EXPECT_TRUE(RefusedWith(with("horizon", -2), "algorithm.horizon", "must be in [0, 1000000]"));
+  EXPECT_TRUE(RefusedWith(with("failed_arms", "skip"), "algorithm.failed_arms", "must be one of exclude, retry"));
   EXPECT_TRUE(RefusedWith(with("horizon", 2.5), "algorithm.horizon", "integer"));
   EXPECT_TRUE(RefusedWith(with("refit_every", -1), "algorithm.refit_every", "must be in [0, 100000]"));
   EXPECT_TRUE(RefusedWith(with("fit_starts", 2), "algorithm.fit_starts", "must be in [5, 100]"));

@@ -360,7 +360,7 @@ TEST_P(ServerStoreFileTest, VersionEightUclStudiesKeepThePapersIndexOnMigration)
     return created.ok() ? created->id : 0;
   };
   const std::string old_ucl = R"({"name":"old","algorithm":{"name":"ucl","policy":"argmax","refit_every":1},"budget":10})";
-  const std::string stated = R"({"name":"stated","algorithm":{"name":"ucl","exploration":0.25,"horizon":30}})";
+  const std::string stated = R"({"name":"stated","algorithm":{"name":"ucl","exploration":0.25,"horizon":30,"failed_arms":"exclude"}})";
   const std::string random = R"({"name":"random","algorithm":{"name":"random"}})";
   const std::int64_t old_id = create("old", "ucl", old_ucl);
   const std::int64_t stated_id = create("stated", "ucl", stated);
@@ -381,6 +381,7 @@ TEST_P(ServerStoreFileTest, VersionEightUclStudiesKeepThePapersIndexOnMigration)
   nlohmann::json expected = nlohmann::json::parse(old_ucl);
   expected["algorithm"]["exploration"] = 1.0;
   expected["algorithm"]["horizon"] = 0;
+  expected["algorithm"]["failed_arms"] = "retry";
   EXPECT_EQ(config_of(old_id), expected);
   EXPECT_EQ(config_of(stated_id), nlohmann::json::parse(stated));
   EXPECT_EQ(config_of(random_id), nlohmann::json::parse(random));
