@@ -82,7 +82,8 @@ struct UclSettings {
   std::string policy = "argmax";
   double temperature = 0.1;  // softmax only; in standardised reward units, > 0
   // Q = mu + exploration * w_t * sigma * PhiInverse(1 - 1/(K t)), w_t = UclHorizonWeight(t, horizon)
-  // (server/ucl_index.h): with horizon H > 0 the exploration term falls linearly to 0 at ask H; 0 keeps it
+  // (server/ucl_index.h): with horizon H > 0 the exploration term falls linearly to 1/H at ask H and is 0
+  // after it; 0 keeps it
   // (the paper's UCL, with exploration 1). -1 until ParseStudy resolves it: the budget with a prior study,
   // 0 without (README "The ucl optimiser" says why). Studies stored before these settings existed have 1
   // and 0 (schema v9).
