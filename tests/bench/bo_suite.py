@@ -305,7 +305,7 @@ def run_ucl(suite, function, condition, epoch, setup, noise_seed):
     args = suite.args
     ucl_seed = derive_seed(args.seed, "ucl", function, condition, epoch)
     name = f"{function}-{condition}-e{epoch}"
-    study = study_file(name, setup["steps"], {"name": "ucl", "seed": ucl_seed})
+    study = study_file(name, setup["steps"], {**args.ucl_settings, "name": "ucl", "seed": ucl_seed})
     study["budget"] = args.budget
     if condition != "none":
         study["prior"] = {"study": setup["priors"][condition]}
@@ -547,6 +547,9 @@ def parse_args():
                         help=f"comma-separated, from {', '.join(FUNCTIONS)} (default {','.join(DEFAULT_FUNCTIONS)})")
     parser.add_argument("--conditions", default=",".join(CONDITIONS),
                         help=f"comma-separated prior conditions of ucl (default {','.join(CONDITIONS)})")
+    parser.add_argument("--ucl-settings", default="{}", type=json.loads,
+                        help="JSON object of algorithm settings merged into every ucl study, to try an alternative "
+                             "(default {}: ucl's defaults, the only setting results are reported on)")
     parser.add_argument("--json", help="write the JSON document here")
     parser.add_argument("--keep", action="store_true", help="keep the temporary folder (database, logs)")
     parser.add_argument("--quick", action="store_true",
@@ -562,6 +565,8 @@ def parse_args():
     for condition in args.conditions:
         if condition not in CONDITIONS:
             parser.error(f"unknown prior condition {condition}; choose from {', '.join(CONDITIONS)}")
+    if not isinstance(args.ucl_settings, dict):
+        parser.error("--ucl-settings must be a JSON object")
     if not 1 <= args.epochs <= 1000 or not 1 <= args.budget <= 1000:
         parser.error("--epochs and --budget must be in [1, 1000]")
     return args
@@ -585,7 +590,8 @@ def main():
         document = {"suite": "bo_suite", "definition": DEFINITION, "command": sys.argv, "seed": args.seed,
                     "epochs": args.epochs, "budget": args.budget, "checkpoints": checkpoints,
                     "conditions": args.conditions, "methods": list(METHODS),
-                    "method_settings": {"ucl": "algorithm {name: ucl, seed} only (defaults)",
+                    "method_settings": {"ucl": ("algorithm {name: ucl, seed} only (defaults)" if not args.ucl_settings
+                                                else "algorithm {name: ucl, seed} and " + json.dumps(args.ucl_settings)),
                                         "random": "uniform over grid arms, with replacement, numpy default_rng(seed)",
                                         "tpe": "optuna TPESampler(seed) defaults, IntDistribution per grid axis"},
                     "functions": functions, "cases": cases, "acceptance": acceptance(cases, args.budget)}
