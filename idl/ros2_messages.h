@@ -13,6 +13,7 @@
 // writing and taking return a Status. Each writer and reader is used from one thread.
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <string>
@@ -99,10 +100,70 @@ struct Pose {  // geometry_msgs/msg/Pose
   Point position;
   Quaternion orientation;
 };
-// geometry_msgs/msg/PoseStamped: what motion-capture bridges publish per tracked rigid body.
+// geometry_msgs/msg/PoseStamped: what vrpn_mocap publishes per tracked rigid body.
 struct PoseStamped {
   Header header;
   Pose pose;
+};
+struct Vector3 {  // geometry_msgs/msg/Vector3
+  double x = 0.0;
+  double y = 0.0;
+  double z = 0.0;
+};
+struct Transform {  // geometry_msgs/msg/Transform: the child frame's origin and axes in the parent's
+  Vector3 translation;
+  Quaternion rotation;
+};
+// geometry_msgs/msg/TransformStamped: header.frame_id is the parent frame. What vicon_bridge publishes
+// per segment, and the element of tf2_msgs/TFMessage.
+struct TransformStamped {
+  Header header;
+  std::string child_frame_id;
+  Transform transform;
+};
+struct Twist {  // geometry_msgs/msg/Twist
+  Vector3 linear;
+  Vector3 angular;
+};
+using Covariance6 = std::array<double, 36>;  // row-major over x, y, z and the rotations about x, y, z
+struct PoseWithCovariance {  // geometry_msgs/msg/PoseWithCovariance
+  Pose pose;
+  Covariance6 covariance{};
+};
+struct TwistWithCovariance {  // geometry_msgs/msg/TwistWithCovariance
+  Twist twist;
+  Covariance6 covariance{};
+};
+
+// --- nav_msgs, tf2_msgs, mocap4r2_msgs ---
+
+// nav_msgs/msg/Odometry: the pose of child_frame_id in header.frame_id; the twist in child_frame_id.
+struct Odometry {
+  Header header;
+  std::string child_frame_id;
+  PoseWithCovariance pose;
+  TwistWithCovariance twist;
+};
+// tf2_msgs/msg/TFMessage, on /tf (DDS "rt/tf").
+struct TFMessage {
+  std::vector<TransformStamped> transforms;
+};
+// mocap4r2_msgs/msg/Marker, RigidBody and RigidBodies: what the MOCAP4ROS2 drivers publish per frame.
+struct Marker {
+  std::int8_t id_type = 0;  // 0 use the name, 1 use the index, 2 both
+  std::int32_t marker_index = 0;
+  std::string marker_name;
+  Point translation;
+};
+struct RigidBody {
+  std::string rigid_body_name;
+  std::vector<Marker> markers;
+  Pose pose;
+};
+struct RigidBodies {
+  Header header;
+  std::uint32_t frame_number = 0;
+  std::vector<RigidBody> rigidbodies;
 };
 
 // --- QoS ---

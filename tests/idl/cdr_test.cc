@@ -1,11 +1,14 @@
 // Tests of one sample as bytes: what EncodeSample writes decodes back to the same message, in either byte
-// order, and bytes that are not a valid sample are refused with a reason rather than read past their end.
+// order, and bytes that are not a valid sample are refused with a reason rather than read past their end;
+// ROS 2 messages give the bytes tests/golden/make_ros2_cdr_golden.py writes from their .msg definitions.
 #include "idl/cdr.h"
 #include "idl/messages.h"
 #include "idl/ros2_messages.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
+#include <fstream>
 #include <string>
 
 namespace gaitopt::wire {
@@ -90,6 +93,127 @@ TEST(CdrSample, Ros2PoseStampedRoundTrips) {
   EXPECT_EQ(got->header.frame_id, "world");
   EXPECT_EQ(got->header.stamp.sec, 12);
   EXPECT_EQ(got->pose.position.z, 0.3);
+}
+
+
+// The golden file's hex (tests/golden/make_ros2_cdr_golden.py), as bytes.
+std::string GoldenSample(const std::string& key) {
+  std::ifstream in(std::string(GAITOPT_GOLDEN_DIR) + "/ros2_cdr_golden.json");
+  const nlohmann::json golden = in ? nlohmann::json::parse(in, nullptr, false) : nlohmann::json();
+  if (!golden.is_object() || !golden.contains(key)) return "";
+  const std::string hex = golden[key].get<std::string>();
+  std::string bytes;
+  for (std::size_t i = 0; i + 1 < hex.size(); i += 2) bytes.push_back(static_cast<char>(std::stoi(hex.substr(i, 2), nullptr, 16)));
+  return bytes;
+}
+
+ros2::TransformStamped GoldenTransform() {  // TRANSFORM of the golden script
+  ros2::TransformStamped t;
+  t.header = {{1797480000, 250000000}, "vicon/world"};
+  t.child_frame_id = "qrhex";
+  t.transform.translation = {1.25, -0.5, 0.1444};
+  t.transform.rotation = {0.0, -0.0998334166, 0.0, 0.9950041653};
+  return t;
+}
+
+void ExpectTransform(const ros2::TransformStamped& got, const ros2::TransformStamped& want) {
+  EXPECT_EQ(got.header.stamp.sec, want.header.stamp.sec);
+  EXPECT_EQ(got.header.stamp.nanosec, want.header.stamp.nanosec);
+  EXPECT_EQ(got.header.frame_id, want.header.frame_id);
+  EXPECT_EQ(got.child_frame_id, want.child_frame_id);
+  EXPECT_EQ(got.transform.translation.y, want.transform.translation.y);
+  EXPECT_EQ(got.transform.rotation.y, want.transform.rotation.y);
+  EXPECT_EQ(got.transform.rotation.w, want.transform.rotation.w);
+}
+
+TEST(CdrSample, Ros2TransformStampedHasRosWireBytes) {
+  const std::string golden = GoldenSample("transform_stamped");
+  ASSERT_FALSE(golden.empty()) << "cannot read ros2_cdr_golden.json";
+  EXPECT_EQ(ros2::EncodeSample(GoldenTransform()), golden);
+  Result<ros2::TransformStamped> got = ros2::DecodeSample<ros2::TransformStamped>(golden);
+  ASSERT_TRUE(got.ok()) << got.message();
+  ExpectTransform(*got, GoldenTransform());
+}
+
+TEST(CdrSample, Ros2TfMessageHasRosWireBytes) {
+  ros2::TFMessage sent;
+  ros2::TransformStamped other;
+  other.header = {{1797480000, 250000000}, "map"};
+  other.child_frame_id = "odom";
+  sent.transforms = {other, GoldenTransform()};
+  const std::string golden = GoldenSample("tf_message");
+  ASSERT_FALSE(golden.empty());
+  EXPECT_EQ(ros2::EncodeSample(sent), golden);
+  Result<ros2::TFMessage> got = ros2::DecodeSample<ros2::TFMessage>(golden);
+  ASSERT_TRUE(got.ok()) << got.message();
+  ASSERT_EQ(got->transforms.size(), 2u);
+  ExpectTransform(got->transforms[0], other);
+  ExpectTransform(got->transforms[1], GoldenTransform());
+}
+
+TEST(CdrSample, Ros2OdometryHasRosWireBytes) {
+  ros2::Odometry sent;
+  sent.header = {{1797480001, 5}, "odom"};
+  sent.child_frame_id = "base_link";
+  sent.pose.pose = {{2.0, 0.25, 0.15}, {0.0, 0.0, 0.38268343236, 0.92387953251}};
+  for (int k = 0; k < 36; ++k) {
+    sent.pose.covariance[static_cast<std::size_t>(k)] = 0.01 * k;
+    sent.twist.covariance[static_cast<std::size_t>(k)] = -0.5 * k;
+  }
+  sent.twist.twist = {{0.8, 0.0, -0.01}, {0.0, 0.1, 0.0}};
+  const std::string golden = GoldenSample("odometry");
+  ASSERT_FALSE(golden.empty());
+  EXPECT_EQ(ros2::EncodeSample(sent), golden);
+  Result<ros2::Odometry> got = ros2::DecodeSample<ros2::Odometry>(golden);
+  ASSERT_TRUE(got.ok()) << got.message();
+  EXPECT_EQ(got->child_frame_id, "base_link");
+  EXPECT_EQ(got->pose.pose.orientation.z, 0.38268343236);
+  EXPECT_EQ(got->pose.covariance[35], 0.01 * 35);
+  EXPECT_EQ(got->twist.twist.linear.x, 0.8);
+  EXPECT_EQ(got->twist.twist.angular.y, 0.1);
+  EXPECT_EQ(got->twist.covariance[1], -0.5);
+}
+
+TEST(CdrSample, Ros2RigidBodiesHasRosWireBytes) {
+  ros2::RigidBodies sent;
+  sent.header = {{1797480002, 999999999}, "world"};
+  sent.frame_number = 41;
+  ros2::RigidBody table;
+  table.rigid_body_name = "table";
+  table.pose = {{3.0, 3.0, 0.7}, {}};
+  ros2::RigidBody body;
+  body.rigid_body_name = "qrhex";
+  body.markers = {{0, 0, "nose", {1.5, 0.0, 0.2}}, {1, 7, "", {1.0, 0.1, 0.2}}};
+  body.pose = {{1.25, 0.0, 0.1444}, {0.0, -0.0998334166, 0.0, 0.9950041653}};
+  sent.rigidbodies = {table, body};
+  const std::string golden = GoldenSample("rigid_bodies");
+  ASSERT_FALSE(golden.empty());
+  EXPECT_EQ(ros2::EncodeSample(sent), golden);
+  Result<ros2::RigidBodies> got = ros2::DecodeSample<ros2::RigidBodies>(golden);
+  ASSERT_TRUE(got.ok()) << got.message();
+  EXPECT_EQ(got->frame_number, 41u);
+  ASSERT_EQ(got->rigidbodies.size(), 2u);
+  EXPECT_EQ(got->rigidbodies[0].rigid_body_name, "table");
+  EXPECT_TRUE(got->rigidbodies[0].markers.empty());
+  EXPECT_EQ(got->rigidbodies[1].rigid_body_name, "qrhex");
+  ASSERT_EQ(got->rigidbodies[1].markers.size(), 2u);
+  EXPECT_EQ(got->rigidbodies[1].markers[0].marker_name, "nose");
+  EXPECT_EQ(got->rigidbodies[1].markers[1].id_type, 1);
+  EXPECT_EQ(got->rigidbodies[1].markers[1].marker_index, 7);
+  EXPECT_EQ(got->rigidbodies[1].pose.position.z, 0.1444);
+}
+
+TEST(CdrSample, Ros2MessagesCarryRosTypeNames) {
+  EXPECT_STREQ(ros2::DdsTypeName<ros2::TransformStamped>(), "geometry_msgs::msg::dds_::TransformStamped_");
+  EXPECT_STREQ(ros2::DdsTypeName<ros2::TFMessage>(), "tf2_msgs::msg::dds_::TFMessage_");
+  EXPECT_STREQ(ros2::DdsTypeName<ros2::Odometry>(), "nav_msgs::msg::dds_::Odometry_");
+  EXPECT_STREQ(ros2::DdsTypeName<ros2::RigidBodies>(), "mocap4r2_msgs::msg::dds_::RigidBodies_");
+}
+
+TEST(CdrSample, Ros2RigidBodiesCutShortIsRefused) {
+  const std::string golden = GoldenSample("rigid_bodies");
+  ASSERT_FALSE(golden.empty());
+  EXPECT_FALSE(ros2::DecodeSample<ros2::RigidBodies>(golden.substr(0, golden.size() - 9)).ok());
 }
 
 }  // namespace
