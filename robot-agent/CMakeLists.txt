@@ -8,7 +8,7 @@ gaitopt_cc_library(NAME gaitopt_robot
   DEPS gaitopt_gait gaitopt_agent
   PRIVATE_DEPS gaitopt_json nlohmann_json::nlohmann_json spdlog::spdlog)
 
-# The ROS 2 back ends: ros2-control motors and ros2-pose motion capture.
+# The ROS 2 back ends: ros2-control motors and the ros2-* motion-capture sources.
 gaitopt_cc_library(NAME gaitopt_robot_ros2
   SRCS ros2_backends.cc
   HDRS ros2_backends.h

@@ -1,5 +1,5 @@
-// MocapSource: motion capture of the robot's body. Implementations: Ros2PoseSource (PoseStamped from a
-// Vicon/VRPN bridge, ros2_backends.h) and CsvReplaySource (a recorded Vicon-style export, csv_mocap.h).
+// MocapSource: motion capture of the robot's body. Implementations: the ROS 2 bridges' messages
+// (MakeRos2MocapSource, ros2_backends.h) and CsvReplaySource (a recorded Vicon-style export, csv_mocap.h).
 // Frames: world x, y on the floor, z up (right-handed), metres. Used from the control-loop thread only.
 #pragma once
 

@@ -115,16 +115,40 @@ void ReadMotors(const json& object, MotorConfig* motors, std::string* error) {
   f.RejectUnknown();
 }
 
+constexpr MocapBackend kMocapBackends[] = {MocapBackend::kRos2Pose, MocapBackend::kRos2Transform,
+                                           MocapBackend::kRos2Tf, MocapBackend::kRos2Odometry,
+                                           MocapBackend::kRos2RigidBodies, MocapBackend::kCsv};
+
 void ReadMocap(const json& object, const std::string& base_dir, MocapConfig* mocap, std::string* error) {
   Fields f(object, "mocap", error);
   std::string backend = MocapBackendName(mocap->backend);
   f.Text("backend", &backend);
-  if (backend == "ros2-pose") mocap->backend = MocapBackend::kRos2Pose;
-  else if (backend == "csv") mocap->backend = MocapBackend::kCsv;
-  else f.Fail("mocap.backend must be \"ros2-pose\" or \"csv\", got \"" + backend + "\"");
+  std::string names;
+  bool known = false;
+  for (MocapBackend candidate : kMocapBackends) {
+    names += std::string(names.empty() ? "" : ", ") + "\"" + MocapBackendName(candidate) + "\"";
+    if (backend == MocapBackendName(candidate)) mocap->backend = candidate, known = true;
+  }
+  if (!known) f.Fail("mocap.backend must be one of " + names + ", got \"" + backend + "\"");
+  mocap->topic = DefaultMocapTopic(mocap->backend);
   f.Text("topic", &mocap->topic);
   f.Boolean("reliable", &mocap->reliable);
+  f.Text("frame_id", &mocap->frame_id);
+  f.Text("child_frame_id", &mocap->child_frame_id);
+  f.Text("rigid_body", &mocap->rigid_body);
   f.Text("csv_path", &mocap->csv_path);
+  const auto strip = [](std::string* frame) {
+    if (!frame->empty() && frame->front() == '/') frame->erase(0, 1);
+  };
+  strip(&mocap->frame_id);
+  strip(&mocap->child_frame_id);
+  if (f.ok() && mocap->backend == MocapBackend::kRos2Tf && (mocap->frame_id.empty() || mocap->child_frame_id.empty()))
+    f.Fail("mocap.frame_id and mocap.child_frame_id are required with mocap.backend \"ros2-tf\" (the parent "
+           "frame, e.g. \"world\", and the robot body's frame)");
+  if (f.ok() && mocap->backend == MocapBackend::kRos2RigidBodies && mocap->rigid_body.empty())
+    f.Fail("mocap.rigid_body is required with mocap.backend \"ros2-rigid-bodies\" (the body's rigid_body_name)");
+  if (f.ok() && mocap->backend != MocapBackend::kCsv && mocap->topic.empty())
+    f.Fail("mocap.topic must not be empty");
   if (f.ok() && mocap->backend == MocapBackend::kCsv) {
     if (mocap->csv_path.empty()) f.Fail("mocap.csv_path is required with mocap.backend \"csv\"");
     else if (std::filesystem::path(mocap->csv_path).is_relative())
@@ -179,7 +203,27 @@ void ReadSafety(const json& object, SafetyConfig* safety, std::string* error) {
 const char* MotorBackendName(MotorBackend) { return "ros2-control"; }
 
 const char* MocapBackendName(MocapBackend backend) {
-  return backend == MocapBackend::kCsv ? "csv" : "ros2-pose";
+  switch (backend) {
+    case MocapBackend::kRos2Pose: return "ros2-pose";
+    case MocapBackend::kRos2Transform: return "ros2-transform";
+    case MocapBackend::kRos2Tf: return "ros2-tf";
+    case MocapBackend::kRos2Odometry: return "ros2-odometry";
+    case MocapBackend::kRos2RigidBodies: return "ros2-rigid-bodies";
+    case MocapBackend::kCsv: return "csv";
+  }
+  return "csv";
+}
+
+const char* DefaultMocapTopic(MocapBackend backend) {
+  switch (backend) {
+    case MocapBackend::kRos2Pose: return "vrpn_mocap/qrhex/pose";
+    case MocapBackend::kRos2Transform: return "vicon/qrhex/qrhex";
+    case MocapBackend::kRos2Tf: return "tf";
+    case MocapBackend::kRos2Odometry: return "odom";
+    case MocapBackend::kRos2RigidBodies: return "rigid_bodies";
+    case MocapBackend::kCsv: return "";
+  }
+  return "";
 }
 
 Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::string& base_dir) {

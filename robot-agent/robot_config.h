@@ -26,7 +26,11 @@ struct JointConfig {
 };
 
 enum class MotorBackend { kRos2Control };
-enum class MocapBackend { kRos2Pose, kCsv };
+// ros2-pose: geometry_msgs/PoseStamped (vrpn_mocap); ros2-transform: geometry_msgs/TransformStamped
+// (vicon_bridge); ros2-tf: tf2_msgs/TFMessage on /tf, the transform of one frame pair; ros2-odometry:
+// nav_msgs/Odometry's pose; ros2-rigid-bodies: mocap4r2_msgs/RigidBodies (MOCAP4ROS2's Vicon, OptiTrack
+// and Qualisys drivers), one body by name; csv: a recorded export.
+enum class MocapBackend { kRos2Pose, kRos2Transform, kRos2Tf, kRos2Odometry, kRos2RigidBodies, kCsv };
 
 struct MotorConfig {
   MotorBackend backend = MotorBackend::kRos2Control;
@@ -39,10 +43,19 @@ struct MotorConfig {
 
 struct MocapConfig {
   MocapBackend backend = MocapBackend::kRos2Pose;
-  std::string topic = "vrpn_mocap/qrhex/pose";  // ros2-pose: geometry_msgs/PoseStamped of the body
-  bool reliable = false;  // ros2-pose: reliable reader (matches reliable writers only) or best effort
-  std::string csv_path;   // csv: a Vicon-style export, replayed in real time from each trial's start
+  // The ROS 2 topic; when the config names none, the back end's usual one (DefaultMocapTopic).
+  std::string topic = "vrpn_mocap/qrhex/pose";
+  bool reliable = false;  // ros2-*: reliable reader (matches reliable writers only) or best effort
+  // The frames (tf2 names; a leading '/' is ignored). ros2-tf: both required, the transform whose
+  // header.frame_id is `frame_id` and child_frame_id is `child_frame_id` (a direct one: chains are not
+  // composed). ros2-transform and ros2-odometry: each, when set, must match, and other messages are ignored.
+  std::string frame_id;
+  std::string child_frame_id;
+  std::string rigid_body;  // ros2-rigid-bodies (required): the rigid_body_name of the robot's body
+  std::string csv_path;    // csv: a Vicon-style export, replayed in real time from each trial's start
 };
+// "vrpn_mocap/qrhex/pose", "vicon/qrhex/qrhex", "tf", "odom", "rigid_bodies"; "" for csv.
+const char* DefaultMocapTopic(MocapBackend backend);
 
 struct StandConfig {
   LegAngles angles_rad = {0.0, 0.0, 0.0, 0.0};  // clock angles of the stand
@@ -94,7 +107,7 @@ Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::st
 Result<RobotConfig> LoadRobotConfig(const std::string& path);
 
 const char* MotorBackendName(MotorBackend backend);  // "ros2-control"
-const char* MocapBackendName(MocapBackend backend);  // "ros2-pose" / "csv"
+const char* MocapBackendName(MocapBackend backend);  // "ros2-pose", ..., "csv"
 
 // Joint position (wire) from a clock angle and back.
 inline double ToJointPosition(const JointConfig& joint, double angle_rad) {

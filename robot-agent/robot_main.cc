@@ -1,6 +1,6 @@
 // gaitopt-robot: the agent on the robot's computer (DESIGN §8). Joins a study on a running
 // gaitopt-server and runs each trial it is handed on the physical robot: ROS 2 ros2_control motors and
-// motion capture (ros2-pose or a csv replay) as the robot config file says, a real-time control loop,
+// motion capture (a ROS 2 bridge's messages or a csv replay) as the robot config file says, a real-time control loop,
 // safety stops, and operator prompts around each trial unless --auto.
 #include <sched.h>
 #include <sys/mman.h>
@@ -108,7 +108,7 @@ int RunOnRobot(const RobotOptions& run, const robot::RobotConfig& config,
     robot::Ros2ControlBus motors(*drivers, config.motors);
     std::unique_ptr<robot::MocapSource> mocap;
     if (recording) mocap = std::make_unique<robot::CsvReplaySource>(std::move(*recording), config.mocap.csv_path);
-    else mocap = std::make_unique<robot::Ros2PoseSource>(*drivers, config.mocap);
+    else mocap = robot::MakeRos2MocapSource(*drivers, config.mocap);
     spdlog::info("robot {}: {}; {}; control loop at {} Hz", config.name, motors.Describe(), mocap->Describe(),
                  config.control_rate_hz);
     robot::RobotBody robot_body(config, &motors, mocap.get());

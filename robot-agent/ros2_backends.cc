@@ -63,34 +63,122 @@ std::string Ros2ControlBus::Describe() const {
   return "ros2-control: set-points on " + commands_.dds_topic() + ", feedback from " + joint_states_.dds_topic();
 }
 
-Ros2PoseSource::Ros2PoseSource(const wire::Participant& participant, const MocapConfig& config)
-    : poses_(participant, config.topic,
-             config.reliable ? ros2::Ros2QosProfile{true, kFeedbackDepth} : ros2::Ros2QosProfile{false, kFeedbackDepth}) {}
+namespace {
 
-Result<std::vector<MocapSample>> Ros2PoseSource::Poll(double) {
-  Result<std::vector<ros2::Timed<ros2::PoseStamped>>> taken = poses_.TakeTimed(kFeedbackDepth);
-  if (!taken.ok()) return taken.status();
-  std::vector<MocapSample> frames;
-  for (const auto& timed : *taken) {
-    const ros2::Pose& pose = timed.msg.pose;
-    MocapSample frame;
-    const std::int64_t stamp_ns = ros2::ToNanoseconds(timed.msg.header.stamp);
-    frame.stamp_unix_s = 1e-9 * static_cast<double>(stamp_ns != 0 ? stamp_ns : timed.source_timestamp_ns);
-    frame.x_m = pose.position.x;
-    frame.y_m = pose.position.y;
-    frame.z_m = pose.position.z;
-    frame.qx = pose.orientation.x;
-    frame.qy = pose.orientation.y;
-    frame.qz = pose.orientation.z;
-    frame.qw = pose.orientation.w;
-    // Bridges publish NaN (or nothing) for an occluded body.
-    frame.valid = std::isfinite(frame.x_m) && std::isfinite(frame.y_m) && std::isfinite(frame.z_m) &&
-                  std::isfinite(frame.qw);
-    frames.push_back(frame);
+std::string WithoutLeadingSlash(const std::string& frame) {
+  return !frame.empty() && frame.front() == '/' ? frame.substr(1) : frame;
+}
+
+// Whether a message's frame matches the configured one ("" configured: any).
+bool FrameMatches(const std::string& configured, const std::string& frame) {
+  return configured.empty() || WithoutLeadingSlash(frame) == configured;
+}
+
+MocapSample Frame(const ros2::Time& stamp, std::int64_t source_timestamp_ns, const ros2::Point& position,
+                  const ros2::Quaternion& orientation) {
+  MocapSample frame;
+  const std::int64_t stamp_ns = ros2::ToNanoseconds(stamp);
+  frame.stamp_unix_s = 1e-9 * static_cast<double>(stamp_ns != 0 ? stamp_ns : source_timestamp_ns);
+  frame.x_m = position.x;
+  frame.y_m = position.y;
+  frame.z_m = position.z;
+  frame.qx = orientation.x;
+  frame.qy = orientation.y;
+  frame.qz = orientation.z;
+  frame.qw = orientation.w;
+  // Bridges publish NaN (or nothing) for an occluded body.
+  frame.valid = std::isfinite(frame.x_m) && std::isfinite(frame.y_m) && std::isfinite(frame.z_m) &&
+                std::isfinite(frame.qx) && std::isfinite(frame.qy) && std::isfinite(frame.qz) &&
+                std::isfinite(frame.qw);
+  return frame;
+}
+
+MocapSample Frame(const ros2::TransformStamped& t, std::int64_t source_timestamp_ns) {
+  const ros2::Vector3& p = t.transform.translation;
+  return Frame(t.header.stamp, source_timestamp_ns, {p.x, p.y, p.z}, t.transform.rotation);
+}
+
+// A reader of one message type whose samples FramesFrom turns into frames.
+template <typename Msg>
+class Ros2MocapSource : public MocapSource {
+ public:
+  Ros2MocapSource(const wire::Participant& participant, const MocapConfig& config)
+      : config_(config),
+        reader_(participant, config.topic, ros2::Ros2QosProfile{config.reliable, kFeedbackDepth}) {}
+  void Restart(double) override {}
+  Result<std::vector<MocapSample>> Poll(double) override {
+    Result<std::vector<ros2::Timed<Msg>>> taken = reader_.TakeTimed(kFeedbackDepth);
+    if (!taken.ok()) return taken.status();
+    std::vector<MocapSample> frames;
+    for (const auto& timed : *taken)
+      for (const MocapSample& frame : FramesFrom(timed.msg, config_, timed.source_timestamp_ns)) frames.push_back(frame);
+    return frames;
   }
+  std::string Describe() const override {
+    std::string what = std::string(MocapBackendName(config_.backend)) + ": frames from " + reader_.dds_topic();
+    if (!config_.frame_id.empty() || !config_.child_frame_id.empty())
+      what += " (" + (config_.frame_id.empty() ? std::string("*") : config_.frame_id) + " -> " +
+              (config_.child_frame_id.empty() ? std::string("*") : config_.child_frame_id) + ")";
+    if (!config_.rigid_body.empty()) what += " (rigid body \"" + config_.rigid_body + "\")";
+    return what;
+  }
+
+ private:
+  MocapConfig config_;
+  ros2::Ros2Reader<Msg> reader_;
+};
+
+}  // namespace
+
+std::vector<MocapSample> FramesFrom(const ros2::PoseStamped& msg, const MocapConfig&, std::int64_t source_timestamp_ns) {
+  return {Frame(msg.header.stamp, source_timestamp_ns, msg.pose.position, msg.pose.orientation)};
+}
+
+std::vector<MocapSample> FramesFrom(const ros2::TransformStamped& msg, const MocapConfig& config,
+                                    std::int64_t source_timestamp_ns) {
+  if (!FrameMatches(config.frame_id, msg.header.frame_id) || !FrameMatches(config.child_frame_id, msg.child_frame_id))
+    return {};
+  return {Frame(msg, source_timestamp_ns)};
+}
+
+std::vector<MocapSample> FramesFrom(const ros2::TFMessage& msg, const MocapConfig& config,
+                                    std::int64_t source_timestamp_ns) {
+  std::vector<MocapSample> frames;
+  for (const ros2::TransformStamped& transform : msg.transforms)
+    if (WithoutLeadingSlash(transform.header.frame_id) == config.frame_id &&
+        WithoutLeadingSlash(transform.child_frame_id) == config.child_frame_id)
+      frames.push_back(Frame(transform, source_timestamp_ns));
   return frames;
 }
 
-std::string Ros2PoseSource::Describe() const { return "ros2-pose: frames from " + poses_.dds_topic(); }
+std::vector<MocapSample> FramesFrom(const ros2::Odometry& msg, const MocapConfig& config,
+                                    std::int64_t source_timestamp_ns) {
+  if (!FrameMatches(config.frame_id, msg.header.frame_id) || !FrameMatches(config.child_frame_id, msg.child_frame_id))
+    return {};
+  return {Frame(msg.header.stamp, source_timestamp_ns, msg.pose.pose.position, msg.pose.pose.orientation)};
+}
+
+std::vector<MocapSample> FramesFrom(const ros2::RigidBodies& msg, const MocapConfig& config,
+                                    std::int64_t source_timestamp_ns) {
+  for (const ros2::RigidBody& body : msg.rigidbodies)
+    if (body.rigid_body_name == config.rigid_body)
+      return {Frame(msg.header.stamp, source_timestamp_ns, body.pose.position, body.pose.orientation)};
+  // The frame came but without the body: the drivers leave an untracked body out.
+  MocapSample occluded = Frame(msg.header.stamp, source_timestamp_ns, {}, {});
+  occluded.valid = false;
+  return {occluded};
+}
+
+std::unique_ptr<MocapSource> MakeRos2MocapSource(const wire::Participant& participant, const MocapConfig& config) {
+  switch (config.backend) {
+    case MocapBackend::kRos2Transform: return std::make_unique<Ros2MocapSource<ros2::TransformStamped>>(participant, config);
+    case MocapBackend::kRos2Tf: return std::make_unique<Ros2MocapSource<ros2::TFMessage>>(participant, config);
+    case MocapBackend::kRos2Odometry: return std::make_unique<Ros2MocapSource<ros2::Odometry>>(participant, config);
+    case MocapBackend::kRos2RigidBodies: return std::make_unique<Ros2MocapSource<ros2::RigidBodies>>(participant, config);
+    case MocapBackend::kRos2Pose:
+    case MocapBackend::kCsv: break;
+  }
+  return std::make_unique<Ros2MocapSource<ros2::PoseStamped>>(participant, config);
+}
 
 }  // namespace gaitopt::robot

@@ -2,11 +2,15 @@
 //  - Ros2ControlBus: position set-points as std_msgs/Float64MultiArray on <controller>/commands (a
 //    ros2_control forward position controller, joints in the config's order) and feedback from
 //    sensor_msgs/JointState on the joint-state topic (joint_state_broadcaster), matched by joint name.
-//  - Ros2PoseSource: geometry_msgs/PoseStamped of the body from a motion-capture bridge (vrpn_mocap,
-//    vicon_bridge, mocap4r2); frames stamped by the bridge (the DDS source time when the stamp is 0).
+//  - Ros2MocapSource: the body's frames from a motion-capture bridge, in one of five messages
+//    (robot_config.h MocapBackend): PoseStamped (vrpn_mocap), TransformStamped (vicon_bridge), TFMessage
+//    on /tf (one frame pair), Odometry (a pose estimate), RigidBodies (MOCAP4ROS2, one body by name).
+//    Frames are stamped by the bridge (the DDS source time when the stamp is 0). The FramesFrom*
+//    functions turn one message into frames, without DDS.
 // Constructors throw wire::DdsError when DDS refuses an entity; afterwards errors are values.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -34,15 +38,23 @@ class Ros2ControlBus : public MotorBus {
   bool warned_names_ = false;
 };
 
-class Ros2PoseSource : public MocapSource {
- public:
-  Ros2PoseSource(const wire::Participant& participant, const MocapConfig& config);
-  void Restart(double) override {}
-  Result<std::vector<MocapSample>> Poll(double now_unix_s) override;
-  std::string Describe() const override;
+// One message's frames of the body, as the config selects them (frame names compared without a leading
+// '/'); source_timestamp_ns stamps a frame whose header stamp is 0. A frame is invalid (occluded) when its
+// position or orientation is not finite, or (RigidBodies) when the message lacks the configured body.
+// A message for other frames (TF, and TransformStamped or Odometry with frames configured) gives none.
+std::vector<MocapSample> FramesFrom(const wire::ros2::PoseStamped& msg, const MocapConfig& config,
+                                    std::int64_t source_timestamp_ns);
+std::vector<MocapSample> FramesFrom(const wire::ros2::TransformStamped& msg, const MocapConfig& config,
+                                    std::int64_t source_timestamp_ns);
+std::vector<MocapSample> FramesFrom(const wire::ros2::TFMessage& msg, const MocapConfig& config,
+                                    std::int64_t source_timestamp_ns);
+std::vector<MocapSample> FramesFrom(const wire::ros2::Odometry& msg, const MocapConfig& config,
+                                    std::int64_t source_timestamp_ns);
+std::vector<MocapSample> FramesFrom(const wire::ros2::RigidBodies& msg, const MocapConfig& config,
+                                    std::int64_t source_timestamp_ns);
 
- private:
-  wire::ros2::Ros2Reader<wire::ros2::PoseStamped> poses_;
-};
+// The ROS 2 motion-capture source of config.backend (any but csv). Throws wire::DdsError when DDS
+// refuses the reader.
+std::unique_ptr<MocapSource> MakeRos2MocapSource(const wire::Participant& participant, const MocapConfig& config);
 
 }  // namespace gaitopt::robot

@@ -4,3 +4,8 @@ gaitopt_cc_test(NAME robot_test
   SRCS robot_config_test.cc trial_plan_test.cc safety_test.cc trace_builder_test.cc csv_mocap_test.cc
        operator_console_test.cc rate_loop_test.cc
   DEPS gaitopt_robot gaitopt_sim_body)
+
+# The ROS 2 motion-capture back ends' config and message handling (no DDS traffic).
+gaitopt_cc_test(NAME robot_ros2_test
+  SRCS ros2_mocap_test.cc
+  DEPS gaitopt_robot_ros2)
