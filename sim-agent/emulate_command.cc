@@ -24,6 +24,7 @@ struct EmulateConfig {
   std::vector<double> joint_directions;
   std::vector<double> initial_angles_rad;
   std::string velocity_feedforward = "finite-difference";
+  std::string mocap_message = "pose";
   std::string model_path;               // empty: the compiled defaults (= deploy/models/qrhex.json)
   std::optional<double> physics_dt_s;   // set: overrides the model's dt_s
 };
@@ -54,9 +55,18 @@ void AddOptions(CLI::App* sub, EmulateConfig* config) {
                   "joint positions (rad, wire convention) the robot stands at before the first command")
       ->expected(kLegCount)->delimiter(',')->capture_default_str();
   sub->add_option("--joint-state-topic", o.joint_state_topic, "sensor_msgs/JointState topic")->capture_default_str();
-  sub->add_option("--pose-topic", o.pose_topic, "geometry_msgs/PoseStamped topic of the body (motion capture)")
+  sub->add_option("--pose-topic", o.pose_topic, "topic of the body's pose (motion capture), in the --mocap-message kind")
       ->capture_default_str();
-  sub->add_option("--pose-frame-id", o.pose_frame_id, "frame_id of the published poses")->capture_default_str();
+  sub->add_option("--mocap-message", config->mocap_message,
+                  "how the pose goes out: pose (geometry_msgs/PoseStamped, vrpn_mocap), transform "
+                  "(geometry_msgs/TransformStamped, vicon_bridge), tf (tf2_msgs/TFMessage, as on /tf), odometry "
+                  "(nav_msgs/Odometry) or rigid-bodies (mocap4r2_msgs/RigidBodies, MOCAP4ROS2)")
+      ->check(CLI::IsMember({"pose", "transform", "tf", "odometry", "rigid-bodies"}))->capture_default_str();
+  sub->add_option("--child-frame-id", o.child_frame_id, "the body's frame (transform, tf, odometry)")->capture_default_str();
+  sub->add_option("--rigid-body-name", o.rigid_body_name, "the body's rigid_body_name (rigid-bodies)")
+      ->capture_default_str();
+  sub->add_option("--pose-frame-id", o.pose_frame_id, "frame_id of the published poses (the parent frame)")
+      ->capture_default_str();
   sub->add_option("--joint-state-rate-hz", o.joint_state_rate_hz, "JointState publication rate")
       ->check(CLI::Range(1.0, 2000.0))->capture_default_str();
   sub->add_option("--pose-rate-hz", o.pose_rate_hz, "PoseStamped publication rate")
@@ -88,6 +98,9 @@ int RunEmulate(EmulateConfig& config, const program::ProgramOptions& program) {
   ToArray(config.joint_names, &options.joint_names);
   ToArray(config.joint_directions, &options.joint_directions);
   ToArray(config.initial_angles_rad, &options.initial_angles_rad);
+  for (MocapMessage message : {MocapMessage::kPose, MocapMessage::kTransform, MocapMessage::kTf,
+                               MocapMessage::kOdometry, MocapMessage::kRigidBodies})
+    if (config.mocap_message == MocapMessageName(message)) options.mocap_message = message;
   options.velocity_feedforward = config.velocity_feedforward == "zero" ? VelocityFeedForward::kZero
                                                                         : VelocityFeedForward::kFiniteDifference;
   ModelParams params;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <random>
 #include <set>
 #include <thread>
@@ -64,6 +65,8 @@ Status EmulatorOptions::Validate() const {
   if (Status s = CheckTopic(controller + "/commands", "controller"); !s.ok()) return s;
   if (Status s = CheckTopic(joint_state_topic, "joint_state_topic"); !s.ok()) return s;
   if (Status s = CheckTopic(pose_topic, "pose_topic"); !s.ok()) return s;
+  if (child_frame_id.empty()) return Status::InvalidArgument("child_frame_id: the name is empty");
+  if (rigid_body_name.empty()) return Status::InvalidArgument("rigid_body_name: the name is empty");
   std::set<std::string> names;
   for (int leg = 0; leg < kLegCount; ++leg) {
     const std::string& name = joint_names[leg];
@@ -86,6 +89,17 @@ Status EmulatorOptions::Validate() const {
   return Status::Ok();
 }
 
+const char* MocapMessageName(MocapMessage message) {
+  switch (message) {
+    case MocapMessage::kPose: return "pose";
+    case MocapMessage::kTransform: return "transform";
+    case MocapMessage::kTf: return "tf";
+    case MocapMessage::kOdometry: return "odometry";
+    case MocapMessage::kRigidBodies: return "rigid-bodies";
+  }
+  return "pose";
+}
+
 ros2::Quaternion QuaternionFromPitch(double pitch_rad) {
   // Rotation by -pitch about +y: nose-up pitch lifts the body's x axis towards +z (see the header).
   return {0.0, -std::sin(0.5 * pitch_rad), 0.0, std::cos(0.5 * pitch_rad)};
@@ -99,17 +113,86 @@ struct Emulator::Io {
   Io(const wire::Participant& participant, const EmulatorOptions& options)
       : commands(participant, options.controller + "/commands"),
         joint_states(participant, options.joint_state_topic),
-        poses(participant, options.pose_topic),
-        rng(options.seed) {}
+        rng(options.seed) {
+    const std::string& topic = options.pose_topic;
+    switch (options.mocap_message) {
+      case MocapMessage::kPose: poses = std::make_unique<ros2::Ros2Writer<ros2::PoseStamped>>(participant, topic); break;
+      case MocapMessage::kTransform:
+        transforms = std::make_unique<ros2::Ros2Writer<ros2::TransformStamped>>(participant, topic);
+        break;
+      case MocapMessage::kTf: tf = std::make_unique<ros2::Ros2Writer<ros2::TFMessage>>(participant, topic); break;
+      case MocapMessage::kOdometry: odometry = std::make_unique<ros2::Ros2Writer<ros2::Odometry>>(participant, topic); break;
+      case MocapMessage::kRigidBodies:
+        rigid_bodies = std::make_unique<ros2::Ros2Writer<ros2::RigidBodies>>(participant, topic);
+        break;
+    }
+  }
+  // Writes the body pose as the configured message.
+  Status WritePose(const EmulatorOptions& options, const ros2::Header& header, const ros2::Pose& pose,
+                   const ros2::Vector3& velocity, std::uint32_t frame_number);
+  std::string pose_dds_topic() const {
+    if (poses) return poses->dds_topic();
+    if (transforms) return transforms->dds_topic();
+    if (tf) return tf->dds_topic();
+    if (odometry) return odometry->dds_topic();
+    return rigid_bodies->dds_topic();
+  }
 
   ros2::Ros2Reader<ros2::Float64MultiArray> commands;
   ros2::Ros2Writer<ros2::JointState> joint_states;
-  ros2::Ros2Writer<ros2::PoseStamped> poses;
+  // The one writer of options.mocap_message.
+  std::unique_ptr<ros2::Ros2Writer<ros2::PoseStamped>> poses;
+  std::unique_ptr<ros2::Ros2Writer<ros2::TransformStamped>> transforms;
+  std::unique_ptr<ros2::Ros2Writer<ros2::TFMessage>> tf;
+  std::unique_ptr<ros2::Ros2Writer<ros2::Odometry>> odometry;
+  std::unique_ptr<ros2::Ros2Writer<ros2::RigidBodies>> rigid_bodies;
   std::ofstream record;
   std::mt19937_64 rng;
   std::normal_distribution<double> noise{0.0, 1.0};
   ros2::JointState joint_state;  // names filled once
 };
+
+Status Emulator::Io::WritePose(const EmulatorOptions& options, const ros2::Header& header, const ros2::Pose& pose,
+                               const ros2::Vector3& velocity, std::uint32_t frame_number) {
+  const auto transform_of = [&](const std::string& child, const ros2::Pose& p) {
+    ros2::TransformStamped t;
+    t.header = header;
+    t.child_frame_id = child;
+    t.transform.translation = {p.position.x, p.position.y, p.position.z};
+    t.transform.rotation = p.orientation;
+    return t;
+  };
+  switch (options.mocap_message) {
+    case MocapMessage::kPose: return poses->Write({header, pose});
+    case MocapMessage::kTransform: return transforms->Write(transform_of(options.child_frame_id, pose));
+    case MocapMessage::kTf: {
+      ros2::TFMessage msg;
+      msg.transforms = {transform_of("mocap_camera", {{0.0, 0.0, 2.5}, {}}), transform_of(options.child_frame_id, pose)};
+      return tf->Write(msg);
+    }
+    case MocapMessage::kOdometry: {
+      ros2::Odometry msg;
+      msg.header = header;
+      msg.child_frame_id = options.child_frame_id;
+      msg.pose.pose = pose;
+      msg.twist.twist.linear = velocity;
+      return odometry->Write(msg);
+    }
+    case MocapMessage::kRigidBodies: {
+      ros2::RigidBodies msg;
+      msg.header = header;
+      msg.frame_number = frame_number;
+      ros2::RigidBody table, body;
+      table.rigid_body_name = "table";
+      table.pose.position = {3.0, 2.0, 0.75};
+      body.rigid_body_name = options.rigid_body_name;
+      body.pose = pose;
+      msg.rigidbodies = {table, body};
+      return rigid_bodies->Write(msg);
+    }
+  }
+  return Status::Ok();
+}
 
 Emulator::Emulator(const ModelParams& params, const EmulatorOptions& options) : options_(options), model_(params) {}
 
@@ -147,7 +230,7 @@ Result<std::unique_ptr<Emulator>> Emulator::Create(const ModelParams& params, co
 
 std::string Emulator::command_dds_topic() const { return io_->commands.dds_topic(); }
 std::string Emulator::joint_state_dds_topic() const { return io_->joint_states.dds_topic(); }
-std::string Emulator::pose_dds_topic() const { return io_->poses.dds_topic(); }
+std::string Emulator::pose_dds_topic() const { return io_->pose_dds_topic(); }
 
 void Emulator::TakeCommands(double now_s, EmulatorStats* stats) {
   Result<std::vector<ros2::Timed<ros2::Float64MultiArray>>> taken = io_->commands.TakeTimed(256);
@@ -211,17 +294,18 @@ Status Emulator::PublishPose(const ros2::Time& stamp, EmulatorStats* stats) {
   const double x_m = model_.body_x_m();
   const double z_m = model_.body_z_m();
   const double pitch_rad = model_.pitch_rad();
-  ros2::PoseStamped msg;
-  msg.header.stamp = stamp;
-  msg.header.frame_id = options_.pose_frame_id;
-  msg.pose.position = {x_m, options_.pose_y_m, z_m};
+  const ros2::Header header{stamp, options_.pose_frame_id};
+  ros2::Pose pose;
+  pose.position = {x_m, options_.pose_y_m, z_m};
   if (options_.pose_noise_m > 0.0) {
-    msg.pose.position.x += options_.pose_noise_m * io.noise(io.rng);
-    msg.pose.position.y += options_.pose_noise_m * io.noise(io.rng);
-    msg.pose.position.z += options_.pose_noise_m * io.noise(io.rng);
+    pose.position.x += options_.pose_noise_m * io.noise(io.rng);
+    pose.position.y += options_.pose_noise_m * io.noise(io.rng);
+    pose.position.z += options_.pose_noise_m * io.noise(io.rng);
   }
-  msg.pose.orientation = QuaternionFromPitch(pitch_rad);
-  if (Status s = io.poses.Write(msg); !s.ok()) {
+  pose.orientation = QuaternionFromPitch(pitch_rad);
+  const ros2::Vector3 velocity{model_.body_vx_mps(), 0.0, model_.body_vz_mps()};
+  const auto frame_number = static_cast<std::uint32_t>(stats->poses_published + stats->write_failures);
+  if (Status s = io.WritePose(options_, header, pose, velocity, frame_number); !s.ok()) {
     if (stats->write_failures++ % 1000 == 0) spdlog::warn("emulator: {}", s.message());
   } else {
     ++stats->poses_published;

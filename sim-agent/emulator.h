@@ -7,7 +7,12 @@
 //   OUT  joint_states            sensor_msgs/JointState      name, position, velocity, effort of the 4 joints
 //   OUT  vrpn_mocap/qrhex/pose   geometry_msgs/PoseStamped   the body pose motion capture would report
 //
-// (all names configurable; on DDS they are "rt/" + the name, see idl/ros2_messages.h).
+// (all names configurable; on DDS they are "rt/" + the name, see idl/ros2_messages.h). The body pose goes
+// out as the bridge of the lab's motion-capture system sends it (mocap_message): PoseStamped (vrpn_mocap);
+// TransformStamped (vicon_bridge) from pose_frame_id to child_frame_id; a tf2_msgs/TFMessage of that
+// transform and a fixed pose_frame_id -> "mocap_camera" one (what /tf carries, so a reader must pick its
+// pair); nav_msgs/Odometry (child_frame_id, the twist of the body centre in the world frame, no
+// covariance); mocap4r2_msgs/RigidBodies with a "table" body before the robot's rigid_body_name.
 //
 //   Result<std::unique_ptr<Emulator>> emulator = Emulator::Create(params, options, participant);
 //   Result<EmulatorStats> stats = (*emulator)->Run(program::StopRequested());
@@ -56,6 +61,10 @@ namespace gaitopt::sim {
 
 enum class VelocityFeedForward { kZero, kFiniteDifference };
 
+enum class MocapMessage { kPose, kTransform, kTf, kOdometry, kRigidBodies };
+// "pose", "transform", "tf", "odometry", "rigid-bodies".
+const char* MocapMessageName(MocapMessage message);
+
 // After this long without a command the velocity feed-forward drops to 0 (the joints hold position).
 inline constexpr double kCommandStaleS = 0.05;
 
@@ -67,6 +76,9 @@ struct EmulatorOptions {
   std::string joint_state_topic = "joint_states";
   std::string pose_topic = "vrpn_mocap/qrhex/pose";
   std::string pose_frame_id = "world";
+  MocapMessage mocap_message = MocapMessage::kPose;
+  std::string child_frame_id = "qrhex";   // transform, tf, odometry
+  std::string rigid_body_name = "qrhex";  // rigid-bodies
   double joint_state_rate_hz = 200.0;  // [1, 2000]
   double pose_rate_hz = 100.0;         // [1, 1000]
   double loop_rate_hz = 1000.0;        // commands taken and physics brought to wall-clock time, [50, 10000]
