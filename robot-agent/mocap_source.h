@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "gait/status.h"
+#include "robot-agent/motor_bus.h"
 
 namespace gaitopt::robot {
 
@@ -35,6 +36,10 @@ class MocapSource {
   // Frames captured up to now_unix_s that were not returned before, oldest first.
   virtual Result<std::vector<MocapSample>> Poll(double now_unix_s) = 0;
   virtual std::string Describe() const = 0;
+  // The DDS link and the number of messages taken from it, with or without the configured body (a
+  // replay has none: topic empty).
+  virtual LinkStatus Link() const { return {}; }
+  virtual long MessagesTaken() const { return 0; }
 };
 
 }  // namespace gaitopt::robot

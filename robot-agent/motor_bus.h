@@ -21,6 +21,19 @@ struct JointSample {
   bool has_effort = false;
 };
 
+// What a back end can tell about one of its DDS links, for the health check (health_check.h).
+struct LinkStatus {
+  std::string topic;  // e.g. "rt/joint_states"; empty when the back end has no such link
+  int matched = -1;   // peers matched on it (readers of a writer, writers of a reader); -1 unknown
+};
+
+// The joint-state messages a bus received, complete or not (a message lacking a configured joint gives
+// no JointSample, so the health check needs this to say which names the driver does publish).
+struct JointFeedbackSeen {
+  long messages = 0;
+  std::vector<std::string> last_names;  // the names of the latest message
+};
+
 class MotorBus {
  public:
   virtual ~MotorBus() = default;
@@ -30,6 +43,10 @@ class MotorBus {
   virtual Result<std::vector<JointSample>> Poll() = 0;
   // For logs: e.g. "ros2-control rt/forward_position_controller/commands, rt/joint_states".
   virtual std::string Describe() const = 0;
+  // The set-point and feedback links and what arrived on the latter (defaults: nothing known).
+  virtual LinkStatus CommandLink() const { return {}; }
+  virtual LinkStatus FeedbackLink() const { return {}; }
+  virtual JointFeedbackSeen FeedbackSeen() const { return {}; }
 };
 
 }  // namespace gaitopt::robot

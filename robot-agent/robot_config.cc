@@ -102,6 +102,7 @@ void ReadMotors(const json& object, MotorConfig* motors, std::string* error) {
   if (f.ok() && backend != "ros2-control") f.Fail("motors.backend must be \"ros2-control\", got \"" + backend + "\"");
   f.Text("controller", &motors->controller);
   f.Text("joint_state_topic", &motors->joint_state_topic);
+  f.Number("joint_state_rate_hz", 1.0, 10000.0, &motors->joint_state_rate_hz);
   const json* joints = f.Find("joints");
   if (f.ok() && joints == nullptr) f.Fail("motors.joints is required: 4 joints, one per leg");
   if (f.ok() && (!joints->is_array() || joints->size() != static_cast<std::size_t>(kLegCount)))
@@ -137,6 +138,7 @@ void ReadMocap(const json& object, const std::string& base_dir, MocapConfig* moc
   f.Text("child_frame_id", &mocap->child_frame_id);
   f.Text("rigid_body", &mocap->rigid_body);
   f.Text("csv_path", &mocap->csv_path);
+  f.Number("rate_hz", 1.0, 10000.0, &mocap->rate_hz);
   const auto strip = [](std::string* frame) {
     if (!frame->empty() && frame->front() == '/') frame->erase(0, 1);
   };
@@ -249,6 +251,14 @@ Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::st
     Fields t(*trace, "trace", &error);
     t.Number("max_gap_s", 0.0, 5.0, &config.trace.max_gap_s);
     t.RejectUnknown();
+  }
+  if (const json* check = f.Find("check"); check != nullptr) {
+    Fields c(*check, "check", &error);
+    c.Number("discovery_s", 0.1, 120.0, &config.check.discovery_s);
+    c.Number("window_s", 0.1, 60.0, &config.check.window_s);
+    c.Number("min_rate_fraction", 0.0, 1.0, &config.check.min_rate_fraction);
+    c.Number("max_stamp_age_s", 0.001, 60.0, &config.check.max_stamp_age_s);
+    c.RejectUnknown();
   }
   f.RejectUnknown();
   if (!error.empty()) return Status::InvalidArgument(error);

@@ -36,6 +36,7 @@ struct MotorConfig {
   MotorBackend backend = MotorBackend::kRos2Control;
   std::string controller = "forward_position_controller";  // set-points on <controller>/commands
   std::string joint_state_topic = "joint_states";
+  double joint_state_rate_hz = 100.0;  // what the driver publishes at (the health check's expectation)
   // joints[i] drives leg i (front-left, front-right, rear-left, rear-right) and is element i of the
   // command array, so the controller's joint list must be in this order.
   std::array<JointConfig, kLegCount> joints;
@@ -53,6 +54,7 @@ struct MocapConfig {
   std::string child_frame_id;
   std::string rigid_body;  // ros2-rigid-bodies (required): the rigid_body_name of the robot's body
   std::string csv_path;    // csv: a Vicon-style export, replayed in real time from each trial's start
+  double rate_hz = 100.0;  // frames per second the bridge publishes (the health check's expectation)
 };
 // "vrpn_mocap/qrhex/pose", "vicon/qrhex/qrhex", "tf", "odom", "rigid_bodies"; "" for csv.
 const char* DefaultMocapTopic(MocapBackend backend);
@@ -86,6 +88,14 @@ struct TraceConfig {
   double max_gap_s = 0.1;  // motion-capture gaps up to this are interpolated; longer ones fail the trial
 };
 
+// The health check of the drivers before the first trial and on demand (health_check.h).
+struct CheckConfig {
+  double discovery_s = 5.0;        // waiting for the drivers' topics to match and the first messages
+  double window_s = 1.0;           // then measuring rates and stamps over this long
+  double min_rate_fraction = 0.8;  // a topic below this fraction of its expected rate fails
+  double max_stamp_age_s = 0.1;    // |receipt - stamp| above this fails (stale data or skewed clocks)
+};
+
 struct RobotConfig {
   std::string name = "robot";
   double mass_kg = 4.225;
@@ -99,6 +109,7 @@ struct RobotConfig {
   StandConfig stand;
   SafetyConfig safety;
   TraceConfig trace;
+  CheckConfig check;
 };
 
 // Parses and validates a config document. Relative csv paths are taken relative to base_dir.

@@ -16,6 +16,7 @@
 #include "program/program.h"
 #include "agent/agent_runtime.h"
 #include "robot-agent/csv_mocap.h"
+#include "robot-agent/health_check.h"
 #include "robot-agent/operator_console.h"
 #include "robot-agent/robot_body.h"
 #include "robot-agent/ros2_backends.h"
@@ -30,6 +31,7 @@ struct RobotOptions {
   std::string state_dir = "var/agents";
   bool auto_mode = false;
   bool check_config = false;
+  bool check = false;
   int rt_priority = 0;
 };
 
@@ -90,10 +92,36 @@ int RunAgent(const RobotOptions& run, agent::Body* body, std::shared_ptr<wire::P
   return 0;
 }
 
+// dds.socket_buffer: the receive buffer each DDS config the agent uses asks for, against net.core.rmem_max.
+robot::CheckResult SocketBufferCheck(const robot::RobotConfig& config, const program::ProgramOptions& program) {
+  Result<long long> rmem_max = robot::ReadRmemMax();
+  if (!rmem_max.ok()) return {"dds.socket_buffer", true, rmem_max.message() + " (not checked)"};
+  std::optional<long long> largest;
+  for (const std::string& dds_config : {program.dds_config, config.ros_dds_config}) {
+    Result<std::optional<long long>> requested = robot::RequestedReceiveBufferBytes(dds_config);
+    if (!requested.ok()) return {"dds.socket_buffer", false, requested.message()};
+    if (*requested && (!largest || **requested > *largest)) largest = *requested;
+  }
+  return robot::CheckSocketBuffer(largest, *rmem_max);
+}
+
+// The drivers' health check (health_check.h), with the socket buffer's first; logged, and printed to out.
+robot::HealthReport CheckHealth(const robot::RobotConfig& config, const robot::CheckResult& socket_buffer,
+                                robot::MotorBus* motors, robot::MocapSource* mocap, std::ostream& out) {
+  spdlog::info("checking the drivers: {}; {} (at most {} s for discovery, {} s measuring)", motors->Describe(),
+               mocap->Describe(), config.check.discovery_s, config.check.window_s);
+  robot::HealthReport report = robot::CheckDrivers(motors, mocap, config, program::StopRequested());
+  report.checks.insert(report.checks.begin(), socket_buffer);
+  out << report.Format() << std::flush;
+  return report;
+}
+
 // Connects to the robot's drivers (on the config's ROS domain when it has its own), builds the robot's
 // body, behind the operator's prompts unless --auto, and runs the agent on it; returns the exit status.
 int RunOnRobot(const RobotOptions& run, const robot::RobotConfig& config,
                std::unique_ptr<robot::MocapRecording> recording, const program::ProgramOptions& program) {
+  // Before DDS, which may refuse to start on a buffer the kernel caps.
+  const robot::CheckResult socket_buffer = SocketBufferCheck(config, program);
   try {
     auto participant = std::make_shared<wire::Participant>(program.domain_id, program.dds_config);
     std::shared_ptr<wire::Participant> drivers = participant;
@@ -111,6 +139,16 @@ int RunOnRobot(const RobotOptions& run, const robot::RobotConfig& config,
     else mocap = robot::MakeRos2MocapSource(*drivers, config.mocap);
     spdlog::info("robot {}: {}; {}; control loop at {} Hz", config.name, motors.Describe(), mocap->Describe(),
                  config.control_rate_hz);
+    robot::HealthReport health = CheckHealth(config, socket_buffer, &motors, mocap.get(), run.check ? std::cout : std::cerr);
+    if (run.check) {
+      std::cout << (health.ok() ? "the drivers are ready\n" : "failed: " + health.Failures() + "\n");
+      return health.ok() ? 0 : 1;
+    }
+    if (!health.ok()) {
+      std::cerr << "gaitopt-robot: the drivers' health check failed (" << health.Failures()
+                << "); no trial is run until it passes (gaitopt-robot --check re-runs it)\n";
+      return 1;
+    }
     robot::RobotBody robot_body(config, &motors, mocap.get());
     robot::FdLineSource stdin_lines(STDIN_FILENO);
     robot::OperatorConsole console(&stdin_lines, &std::cerr);
@@ -118,6 +156,7 @@ int RunOnRobot(const RobotOptions& run, const robot::RobotConfig& config,
     agent::Body* body = run.auto_mode ? static_cast<agent::Body*>(&robot_body) : &operator_body;
     return RunAgent(run, body, participant);
   } catch (const wire::DdsError& error) {
+    if (!socket_buffer.ok) std::cerr << robot::HealthReport{{socket_buffer}}.Format();
     std::cerr << "gaitopt-robot: " << error.what() << "\n";
     return 1;
   }
@@ -141,6 +180,7 @@ int Run(RobotOptions run, const program::ProgramOptions& program) {
               << " motors, " << robot::MocapBackendName(config->mocap.backend) << " motion capture)\n";
     return 0;
   }
+  if (run.check) return RunOnRobot(run, *config, std::move(recording).value(), program);
   if (Status status = CompleteAgentOptions(program, &run); !status.ok()) {
     std::cerr << "gaitopt-robot: " << status.message() << "\n";
     return 1;
@@ -160,6 +200,10 @@ int main(int argc, char** argv) {
   app.add_option("--config", run.config_path, "robot config file (JSON; example deploy/robots/qrhex.json)")->required();
   app.add_flag("--auto", run.auto_mode, "run unattended: no operator prompts before and after each trial");
   app.add_flag("--check-config", run.check_config, "validate the config (and a csv capture) and exit");
+  app.add_flag("--check", run.check,
+               "check the drivers and exit (0 when all pass): topics matched and arriving at their rates with fresh "
+               "stamps, joint names, the DDS socket buffer against net.core.rmem_max; the same check runs before "
+               "the first trial, which is not started when it fails");
   app.add_option("--agent-id", run.agent.agent_id, "agent id (default robot-<host>-<pid>)");
   app.add_option("--outbox", run.agent.outbox_path, "outbox SQLite file (default <state-dir>/<agent-id>.outbox.db)");
   app.add_option("--state-dir", run.state_dir, "folder for the default outbox file")->capture_default_str();
@@ -173,7 +217,7 @@ int main(int argc, char** argv) {
   if (int status = program::ParseCommandLine(app, argc, argv); status >= 0) return status;
   program::SetupLogging("gaitopt-robot", program.log_level);
   program::InstallStopSignals();
-  if (run.agent.study.empty() && !run.check_config) {
+  if (run.agent.study.empty() && !run.check_config && !run.check) {
     std::cerr << "gaitopt-robot: --study is required\n" << app.help();
     return 2;
   }

@@ -32,6 +32,8 @@ Result<std::vector<JointSample>> Ros2ControlBus::Poll() {
   if (!taken.ok()) return taken.status();
   std::vector<JointSample> samples;
   for (const ros2::JointState& state : *taken) {
+    ++seen_.messages;
+    seen_.last_names = state.name;
     JointSample sample;
     sample.stamp_unix_s = ros2::ToSeconds(state.header.stamp);
     sample.has_velocity = state.velocity.size() == state.name.size();
@@ -58,6 +60,9 @@ Result<std::vector<JointSample>> Ros2ControlBus::Poll() {
   }
   return samples;
 }
+
+LinkStatus Ros2ControlBus::CommandLink() const { return {commands_.dds_topic(), commands_.MatchedReaders()}; }
+LinkStatus Ros2ControlBus::FeedbackLink() const { return {joint_states_.dds_topic(), joint_states_.MatchedWriters()}; }
 
 std::string Ros2ControlBus::Describe() const {
   return "ros2-control: set-points on " + commands_.dds_topic() + ", feedback from " + joint_states_.dds_topic();
@@ -109,6 +114,7 @@ class Ros2MocapSource : public MocapSource {
   Result<std::vector<MocapSample>> Poll(double) override {
     Result<std::vector<ros2::Timed<Msg>>> taken = reader_.TakeTimed(kFeedbackDepth);
     if (!taken.ok()) return taken.status();
+    taken_ += static_cast<long>(taken->size());
     std::vector<MocapSample> frames;
     for (const auto& timed : *taken)
       for (const MocapSample& frame : FramesFrom(timed.msg, config_, timed.source_timestamp_ns)) frames.push_back(frame);
@@ -122,10 +128,13 @@ class Ros2MocapSource : public MocapSource {
     if (!config_.rigid_body.empty()) what += " (rigid body \"" + config_.rigid_body + "\")";
     return what;
   }
+  LinkStatus Link() const override { return {reader_.dds_topic(), reader_.MatchedWriters()}; }
+  long MessagesTaken() const override { return taken_; }
 
  private:
   MocapConfig config_;
   ros2::Ros2Reader<Msg> reader_;
+  long taken_ = 0;
 };
 
 }  // namespace

@@ -30,12 +30,16 @@ class Ros2ControlBus : public MotorBus {
   Status Command(const LegAngles& angle_rad) override;
   Result<std::vector<JointSample>> Poll() override;
   std::string Describe() const override;
+  LinkStatus CommandLink() const override;
+  LinkStatus FeedbackLink() const override;
+  JointFeedbackSeen FeedbackSeen() const override { return seen_; }
 
  private:
   MotorConfig config_;
   wire::ros2::Ros2Writer<wire::ros2::Float64MultiArray> commands_;
   wire::ros2::Ros2Reader<wire::ros2::JointState> joint_states_;
   bool warned_names_ = false;
+  JointFeedbackSeen seen_;
 };
 
 // One message's frames of the body, as the config selects them (frame names compared without a leading

@@ -87,6 +87,9 @@ void AddOptions(CLI::App* sub, EmulateConfig* config) {
       ->check(CLI::Range(-100.0, 100.0))->capture_default_str();
   sub->add_option("--pose-noise-m", o.pose_noise_m, "std dev of Gaussian noise on the published position")
       ->check(CLI::Range(0.0, 0.05))->capture_default_str();
+  sub->add_option("--pose-stamp-offset-s", o.pose_stamp_offset_s,
+                  "added to the motion-capture stamps (a bridge whose computer's clock is off)")
+      ->check(CLI::Range(-3600.0, 3600.0))->capture_default_str();
   sub->add_option("--seed", o.seed, "seed of the pose noise")->capture_default_str();
   sub->add_option("--record", o.record_path,
                   "write the ground truth at each pose publication to this CSV (t_s,x_m,z_m,pitch_rad; t_s = the "

@@ -86,6 +86,7 @@ Status EmulatorOptions::Validate() const {
   }
   if (Status s = CheckRange(pose_y_m, -100.0, 100.0, "pose_y_m"); !s.ok()) return s;
   if (Status s = CheckRange(pose_noise_m, 0.0, 0.05, "pose_noise_m"); !s.ok()) return s;
+  if (Status s = CheckRange(pose_stamp_offset_s, -3600.0, 3600.0, "pose_stamp_offset_s"); !s.ok()) return s;
   return Status::Ok();
 }
 
@@ -294,7 +295,9 @@ Status Emulator::PublishPose(const ros2::Time& stamp, EmulatorStats* stats) {
   const double x_m = model_.body_x_m();
   const double z_m = model_.body_z_m();
   const double pitch_rad = model_.pitch_rad();
-  const ros2::Header header{stamp, options_.pose_frame_id};
+  const ros2::Header header{
+      ros2::TimeFromNanoseconds(ros2::ToNanoseconds(stamp) + std::llround(1e9 * options_.pose_stamp_offset_s)),
+      options_.pose_frame_id};
   ros2::Pose pose;
   pose.position = {x_m, options_.pose_y_m, z_m};
   if (options_.pose_noise_m > 0.0) {

@@ -88,6 +88,8 @@ struct EmulatorOptions {
   VelocityFeedForward velocity_feedforward = VelocityFeedForward::kFiniteDifference;
   double pose_y_m = 0.0;      // lateral position of the planar robot in the world frame, [-100, 100]
   double pose_noise_m = 0.0;  // std dev of Gaussian noise added to the published position, [0, 0.05]
+  // Added to the motion-capture stamps, as by a bridge on a computer whose clock is off, [-3600, 3600].
+  double pose_stamp_offset_s = 0.0;
   std::uint64_t seed = 1;     // of that noise
   // When set, the ground truth at each pose publication, CSV "t_s,x_m,z_m,pitch_rad": t_s the pose's
   // stamp in Unix seconds, x/z the body centre (noise-free), pitch nose-up positive.

@@ -3,28 +3,15 @@ loopback DDS: a corridor too short for the gait stops the trial and the server r
 the corridor as the reason; SIGINT during a trial ramps the legs back to the stand, the trial is
 reported aborted ("interrupted"), and the agent exits cleanly."""
 
-import json
-import os
 import signal
 import time
 
-from harness import run, study_file
-
-from robot_emulator_test import robot_study
+from emulator_record import robot_study, write_robot_config
+from harness import run
 
 
 def write_config(cluster, name, change):
-    with open(os.path.join(cluster.srcdir, "deploy", "robots", "qrhex.json")) as f:
-        config = json.load(f)
-    # The test host is shared with builds: a stall of ~0.1 s must not pass for lost feedback here. The
-    # emulated QRHex pitches further than a real one when it bounds (it taps its tail).
-    config["safety"].update({"joint_timeout_s": 0.5, "mocap_timeout_s": 0.5,
-                            "max_pitch_rad": 1.2})
-    change(config)
-    path = os.path.join(cluster.dir, name)
-    with open(path, "w") as f:
-        json.dump(config, f)
-    return path
+    return write_robot_config(cluster, name, change=change)
 
 
 def start_robot(cluster, study, config, agent_id, extra=()):

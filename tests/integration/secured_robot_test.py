@@ -10,7 +10,7 @@ import signal
 import subprocess
 
 from harness import run
-from robot_emulator_test import robot_study
+from emulator_record import robot_study
 
 BUDGET = 2
 ROS_DOMAIN = 126  # this test's own, beside its gaitopt domain

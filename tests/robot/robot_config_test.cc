@@ -36,6 +36,27 @@ TEST(RobotConfig, ExampleForQrhexParsesAndMatchesTheEmulatorsDefaults) {
   EXPECT_EQ(config->motors.joints[3].name, "rear_right_hip");
   EXPECT_EQ(config->mocap.backend, MocapBackend::kRos2Pose);
   EXPECT_EQ(config->mocap.topic, "vrpn_mocap/qrhex/pose");
+  // The emulator's publication rates, which the health check expects.
+  EXPECT_EQ(config->motors.joint_state_rate_hz, 200.0);
+  EXPECT_EQ(config->mocap.rate_hz, 100.0);
+}
+
+TEST(RobotConfig, HealthCheckSettingsAndExpectedRates) {
+  Result<RobotConfig> config = ParseRobotConfig(kMinimal);
+  ASSERT_TRUE(config.ok()) << config.message();
+  EXPECT_EQ(config->check.discovery_s, 5.0);
+  EXPECT_EQ(config->check.window_s, 1.0);
+  EXPECT_EQ(config->check.min_rate_fraction, 0.8);
+  EXPECT_EQ(config->check.max_stamp_age_s, 0.1);
+  config = ParseRobotConfig(With(R"("check": {"window_s": 2, "max_stamp_age_s": 0.05}, "mocap": {"rate_hz": 250})"));
+  ASSERT_TRUE(config.ok()) << config.message();
+  EXPECT_EQ(config->check.window_s, 2.0);
+  EXPECT_EQ(config->check.max_stamp_age_s, 0.05);
+  EXPECT_EQ(config->mocap.rate_hz, 250.0);
+  EXPECT_NE(ErrorOf(With(R"("check": {"window": 2})")).find("unknown field check.window"), std::string::npos);
+  EXPECT_NE(ErrorOf(With(R"("check": {"min_rate_fraction": 1.5})")).find("check.min_rate_fraction must be in [0, 1]"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(With(R"("mocap": {"rate_hz": 0})")).find("mocap.rate_hz must be in [1, 10000]"), std::string::npos);
 }
 
 TEST(RobotConfig, MinimalConfigTakesDefaultsAndDirections) {
