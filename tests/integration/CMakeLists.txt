@@ -38,6 +38,8 @@ gaitopt_integration_test(duplicate_agent 115)
 gaitopt_integration_test(full_disk 116)
 set_tests_properties(integration.full_disk PROPERTIES SKIP_RETURN_CODE 77)
 gaitopt_integration_test(units 134)
+gaitopt_integration_test(lab_network 135)  # in network namespaces of its own; the robot's real-time loop
+set_tests_properties(integration.lab_network PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 set_tests_properties(integration.units PROPERTIES SKIP_RETURN_CODE 77)
 gaitopt_integration_test(chaos 117)
 gaitopt_integration_test(stalled_server 118)

@@ -31,6 +31,7 @@ class Cluster:
         self.env["GAITOPT_DOMAIN"] = str(domain)
         self.processes = []
         self.server = None
+        self.cli_prefix = []  # runs the command line through this (e.g. ip netns exec NS)
 
     # --- processes -------------------------------------------------------------------------------
     def env_with_config(self, config_path):
@@ -49,8 +50,8 @@ class Cluster:
     def binary(self, relative):
         return os.path.join(self.bindir, relative)
 
-    def start_server(self, env=None):
-        self.server = self._spawn("server", [self.binary("server/gaitopt-server"), "--db", self.db_path], env=env)
+    def start_server(self, env=None, prefix=()):
+        self.server = self._spawn("server", [*prefix, self.binary("server/gaitopt-server"), "--db", self.db_path], env=env)
         self.wait_for(lambda: self.cli("study", "list", check=False, env=env).returncode == 0, 20, "server to answer")
         return self.server
 
@@ -85,7 +86,7 @@ class Cluster:
 
     # --- command line ----------------------------------------------------------------------------
     def cli(self, *args, check=True, db=False, timeout=60, env=None):
-        argv = [self.binary("server/gaitopt")]
+        argv = self.cli_prefix + [self.binary("server/gaitopt")]
         if db:
             argv += ["--db", self.db_path]
         argv += list(args)
