@@ -62,6 +62,7 @@ bool AgentOptions::Valid(std::string* why) const {
   if (!(request_interval_s > 0.0) || !(resend_interval_s > 0.0) || !(wait_interval_s > 0.0))
     return fail("retry intervals must be positive");
   if (max_trials < 0) return fail("max trials must be >= 0");
+  if (std::string limit; !leg_speed_limit.Valid(&limit)) return fail(limit);
   return true;
 }
 
@@ -111,7 +112,8 @@ AgentRuntime::AgentRuntime(const AgentOptions& options, Body* body, std::unique_
 void AgentRuntime::Announce(wire::AgentState state, std::uint64_t trial_id) {
   wire::AgentStatusMsg status{options_.agent_id, options_.kind, state, options_.study, trial_id,
                               host_, static_cast<std::int32_t>(getpid()), GAITOPT_VERSION,
-                              identity_.subject, identity_.not_after_unix_ms};
+                              identity_.subject, identity_.not_after_unix_ms,
+                              options_.leg_speed_limit.max_velocity_rad_s, options_.leg_speed_limit.torque_margin};
   if (Status written = status_writer_.Write(status); !written.ok()) spdlog::warn("{}", written.message());
 }
 

@@ -12,6 +12,7 @@
 #include <memory>
 #include <string>
 
+#include "gait/buehler_clock.h"
 #include "gait/status.h"
 #include "idl/dds.h"
 #include "idl/identity.h"
@@ -32,6 +33,7 @@ struct AgentOptions {
   double resend_interval_s = 2.0;   // re-send an unacknowledged result this often
   double wait_interval_s = 1.0;     // ask again this long after "wait"
   int max_trials = 0;               // stop after this many trials (0: until the study is complete)
+  LegSpeedLimit leg_speed_limit;    // announced with the status: the gaits this agent can follow
   bool Valid(std::string* why) const;
 };
 

@@ -1,6 +1,8 @@
 #include "gait/buehler_clock.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <sstream>
 
@@ -113,6 +115,27 @@ double BuehlerClock::LegVelocity(int leg, double t_s) const {
   const double s = cycles - std::floor(cycles);
   if (s < gait_.duty) return gait_.frequency_hz * gait_.sweep_rad / gait_.duty;
   return gait_.frequency_hz * (kTwoPi - gait_.sweep_rad) / (1.0 - gait_.duty);
+}
+
+double PeakLegVelocity(const BuehlerGait& gait) {
+  return std::max(gait.frequency_hz * gait.sweep_rad / gait.duty,
+                  gait.frequency_hz * (kTwoPi - gait.sweep_rad) / (1.0 - gait.duty));
+}
+
+bool LegSpeedLimit::Valid(std::string* why) const {
+  if (!std::isfinite(max_velocity_rad_s) || max_velocity_rad_s < 0.0 || max_velocity_rad_s > 10000.0)
+    return Fail(why, "max_joint_velocity_rad_s must be in [0, 10000], got " + std::to_string(max_velocity_rad_s));
+  if (!std::isfinite(torque_margin) || torque_margin < 0.0 || torque_margin >= 1.0)
+    return Fail(why, "torque_margin must be in [0, 1), got " + std::to_string(torque_margin));
+  return true;
+}
+
+double LegSpeedLimit::usable_rad_s() const {
+  return announced() ? max_velocity_rad_s * (1.0 - torque_margin) : std::numeric_limits<double>::infinity();
+}
+
+bool LegSpeedLimit::Allows(const BuehlerGait& gait) const {
+  return !announced() || PeakLegVelocity(gait) <= usable_rad_s();
 }
 
 }  // namespace gaitopt

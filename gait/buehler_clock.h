@@ -44,6 +44,26 @@ std::array<double, kLegCount> PresetLegPhases(GaitPreset preset);
 // A gait of the preset's leg phases with the given clock values.
 BuehlerGait PresetGait(GaitPreset preset, double frequency_hz, double duty, double sweep_rad, double offset_rad);
 
+// The fastest a leg turns under the gait's clock, rad/s: the slow sweep's f * sweep / duty or the fast
+// return's f * (2 pi - sweep) / (1 - duty), whichever is larger. Requires gait.Valid().
+double PeakLegVelocity(const BuehlerGait& gait);
+
+// The leg-speed limit an agent announces for the gaits it is given (AgentStatus): 0 max_velocity_rad_s
+// announces none (simulation). A gait is within it when its PeakLegVelocity is at most
+// max_velocity_rad_s * (1 - torque_margin): on a DC motor, whose torque falls linearly to 0 at its top
+// speed, the margin is the fraction of stall torque still available at the gait's peak speed.
+struct LegSpeedLimit {
+  double max_velocity_rad_s = 0.0;  // the slowest joint's max_velocity_rad_s; 0: no limit
+  double torque_margin = 0.0;       // [0, 1)
+  bool announced() const { return max_velocity_rad_s > 0.0; }
+  // True when max_velocity_rad_s is in [0, 10000] and torque_margin in [0, 1); otherwise *why says which.
+  bool Valid(std::string* why) const;
+  // max_velocity_rad_s * (1 - torque_margin); +infinity without a limit.
+  double usable_rad_s() const;
+  // True without a limit, or when the gait's peak leg speed is within the usable speed.
+  bool Allows(const BuehlerGait& gait) const;
+};
+
 class BuehlerClock {
  public:
   // Requires gait.Valid().

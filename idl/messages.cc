@@ -65,11 +65,13 @@ struct Wire<AgentStatusMsg> {
     c->version = Borrow(m.version);
     c->identity = Borrow(m.identity);
     c->identity_expires_unix_ms = m.identity_expires_unix_ms;
+    c->max_joint_velocity_rad_s = m.max_joint_velocity_rad_s;
+    c->torque_margin = m.torque_margin;
   }
   static AgentStatusMsg FromWire(const C& c) {
     return {Copy(c.agent_id), static_cast<AgentKind>(c.kind), static_cast<AgentState>(c.state), Copy(c.study),
             c.trial_id,       Copy(c.host),                    c.pid,                             Copy(c.version),
-            Copy(c.identity), c.identity_expires_unix_ms};
+            Copy(c.identity), c.identity_expires_unix_ms, c.max_joint_velocity_rad_s, c.torque_margin};
   }
 };
 

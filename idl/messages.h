@@ -31,6 +31,8 @@ struct AgentStatusMsg {
   std::string version;
   std::string identity;  // the agent's DDS Security certificate subject; empty when unsecured
   std::int64_t identity_expires_unix_ms = 0;
+  double max_joint_velocity_rad_s = 0.0;  // the gaits it can follow (LegSpeedLimit); 0 = any
+  double torque_margin = 0.0;
 };
 
 struct ServerPresenceMsg {

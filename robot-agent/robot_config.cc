@@ -1,6 +1,7 @@
 #include "robot-agent/robot_config.h"
 #include "gait/json_text.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -197,10 +198,17 @@ void ReadSafety(const json& object, SafetyConfig* safety, std::string* error) {
   f.Number("max_following_error_rad", 0.01, 10.0, &safety->max_following_error_rad);
   f.Number("following_error_time_s", 0.0, 5.0, &safety->following_error_time_s);
   f.Number("startup_timeout_s", 0.1, 120.0, &safety->startup_timeout_s);
+  f.Number("torque_margin", 0.0, 0.95, &safety->torque_margin);
   f.RejectUnknown();
 }
 
 }  // namespace
+
+LegSpeedLimit LegSpeedLimitOf(const RobotConfig& config) {
+  double slowest = config.motors.joints[0].max_velocity_rad_s;
+  for (const JointConfig& joint : config.motors.joints) slowest = std::min(slowest, joint.max_velocity_rad_s);
+  return {slowest, config.safety.torque_margin};
+}
 
 const char* MotorBackendName(MotorBackend) { return "ros2-control"; }
 

@@ -82,6 +82,9 @@ struct SafetyConfig {
   double max_following_error_rad = 1.5;  // |set-point - position| above this ...
   double following_error_time_s = 0.25;  // ... for this long stops the trial
   double startup_timeout_s = 5.0;        // waiting for the first joint state and pose
+  // The share of stall torque kept at a gait's peak leg speed: the server proposes only gaits whose clock
+  // needs at most (1 - torque_margin) x the slowest joint's max_velocity_rad_s (LegSpeedLimit).
+  double torque_margin = 0.1;
 };
 
 struct TraceConfig {
@@ -111,6 +114,9 @@ struct RobotConfig {
   TraceConfig trace;
   CheckConfig check;
 };
+
+// What the robot agent announces to the server: the slowest joint's max_velocity_rad_s and the margin.
+LegSpeedLimit LegSpeedLimitOf(const RobotConfig& config);
 
 // Parses and validates a config document. Relative csv paths are taken relative to base_dir.
 Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::string& base_dir = ".");

@@ -81,8 +81,10 @@ int RunAgent(const RobotOptions& run, agent::Body* body, std::shared_ptr<wire::P
     return 1;
   }
   MakeRealTime(run.rt_priority);
-  spdlog::info("agent {} on study {} ({} mode, outbox {})", options.agent_id, options.study,
-               run.auto_mode ? "unattended" : "operator", options.outbox_path);
+  spdlog::info("agent {} on study {} ({} mode, outbox {}); gaits up to {:.3g} rad/s ({} rad/s less torque margin {})",
+               options.agent_id, options.study, run.auto_mode ? "unattended" : "operator", options.outbox_path,
+               options.leg_speed_limit.usable_rad_s(), options.leg_speed_limit.max_velocity_rad_s,
+               options.leg_speed_limit.torque_margin);
   Result<agent::AgentSummary> summary = (*runtime)->Run(program::StopRequested());
   if (!summary.ok()) {
     std::cerr << "gaitopt-robot: " << summary.message() << "\n";
@@ -181,6 +183,7 @@ int Run(RobotOptions run, const program::ProgramOptions& program) {
     return 0;
   }
   if (run.check) return RunOnRobot(run, *config, std::move(recording).value(), program);
+  run.agent.leg_speed_limit = robot::LegSpeedLimitOf(*config);
   if (Status status = CompleteAgentOptions(program, &run); !status.ok()) {
     std::cerr << "gaitopt-robot: " << status.message() << "\n";
     return 1;

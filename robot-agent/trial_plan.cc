@@ -92,11 +92,9 @@ LegAngles TrialPlan::SetpointAt(double t_s) const {
 }
 
 Status TrialPlan::CheckVelocity(const std::array<JointConfig, kLegCount>& joints) const {
-  const BuehlerGait& gait = clock_.gait();
-  const double stance = gait.frequency_hz * gait.sweep_rad / gait.duty;
-  const double flight = gait.frequency_hz * (kTwoPi - gait.sweep_rad) / (1.0 - gait.duty);
+  const double clock = PeakLegVelocity(clock_.gait());
   for (int leg = 0; leg < kLegCount; ++leg) {
-    const double needed = std::max({stance, flight, approach_.PeakVelocity(leg), to_start_.PeakVelocity(leg),
+    const double needed = std::max({clock, approach_.PeakVelocity(leg), to_start_.PeakVelocity(leg),
                                     back_.PeakVelocity(leg)});
     if (needed > joints[leg].max_velocity_rad_s) {
       char text[240];

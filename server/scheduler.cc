@@ -427,7 +427,7 @@ Status Scheduler::EndGroup(std::int64_t now_unix_ms) {
 }
 
 WorkDecision Scheduler::RequestWork(const std::string& agent_id, const std::string& study, std::int64_t request_seq,
-                                    std::int64_t now_unix_ms) {
+                                    std::int64_t now_unix_ms, const LegSpeedLimit& limit) {
   WorkDecision decision;
   StudyRuntime* runtime = Find(study);
   if (runtime == nullptr) {
@@ -448,7 +448,7 @@ WorkDecision Scheduler::RequestWork(const std::string& agent_id, const std::stri
     return decision;
   }
   AbandonEarlierTrials(*runtime, agent_id, request_seq, now_unix_ms);
-  return Issue(runtime, agent_id, request_seq, now_unix_ms);
+  return Issue(runtime, agent_id, request_seq, limit, now_unix_ms);
 }
 
 // An agent asking for new work has given up on any trial it still holds (it was restarted, or its
@@ -463,7 +463,7 @@ void Scheduler::AbandonEarlierTrials(const StudyRuntime& runtime, const std::str
 }
 
 WorkDecision Scheduler::Issue(StudyRuntime* runtime, const std::string& agent_id, std::int64_t request_seq,
-                              std::int64_t now_unix_ms) {
+                              const LegSpeedLimit& limit, std::int64_t now_unix_ms) {
   WorkDecision decision;
   if (runtime->row.state == storage::StudyState::kCompleted) {
     decision.status = WorkStatus::kStudyComplete;
@@ -498,16 +498,36 @@ WorkDecision Scheduler::Issue(StudyRuntime* runtime, const std::string& agent_id
   std::optional<Point> point;
   std::optional<std::int64_t> retry_of, queued_id;
   storage::TrialSource source = storage::TrialSource::kOptimizer;
-  if (!runtime->retry_queue.empty()) {
-    point = runtime->retry_queue.front().parameters;
-    retry_of = runtime->retry_queue.front().id;
-    source = runtime->retry_queue.front().source;
-  } else if (!runtime->queued.empty()) {
-    point = runtime->queued.front().parameters;
-    queued_id = runtime->queued.front().id;
-    source = storage::TrialSource::kEnqueued;
-  } else {
-    point = runtime->optimizer->Ask();
+  for (int infeasible = 0;; ++infeasible) {
+    point.reset();
+    retry_of.reset();
+    queued_id.reset();
+    source = storage::TrialSource::kOptimizer;
+    if (!runtime->retry_queue.empty()) {
+      point = runtime->retry_queue.front().parameters;
+      retry_of = runtime->retry_queue.front().id;
+      source = runtime->retry_queue.front().source;
+    } else if (!runtime->queued.empty()) {
+      point = runtime->queued.front().parameters;
+      queued_id = runtime->queued.front().id;
+      source = storage::TrialSource::kEnqueued;
+    } else {
+      point = runtime->optimizer->Ask();
+    }
+    if (!point || limit.Allows(runtime->config.GaitAt(*point))) break;
+    if (Status skipped = SkipInfeasible(runtime, agent_id, request_seq, limit, *point, source, retry_of, queued_id,
+                                        now_unix_ms);
+        !skipped.ok()) {
+      decision.reason = "could not record a gait beyond the agent's limits: " + skipped.message();
+      if (IsPassing(skipped.code())) decision.status = WorkStatus::kWait;
+      return decision;
+    }
+    if (infeasible + 1 >= kMaxInfeasiblePerRequest) {
+      decision.status = WorkStatus::kWait;
+      decision.reason = std::to_string(kMaxInfeasiblePerRequest) + " proposals in a row needed legs faster than " +
+                        FormatNumber(limit.usable_rad_s()) + " rad/s (agent " + agent_id + "'s limit); asking again";
+      return decision;
+    }
   }
   if (!point) {
     if (*outstanding > 0) {
@@ -542,6 +562,34 @@ WorkDecision Scheduler::Issue(StudyRuntime* runtime, const std::string& agent_id
   decision.trial = *issued;
   decision.config = &runtime->config;
   return decision;
+}
+
+Status Scheduler::SkipInfeasible(StudyRuntime* runtime, const std::string& agent_id, std::int64_t request_seq,
+                                 const LegSpeedLimit& limit, const Point& point, storage::TrialSource source,
+                                 std::optional<std::int64_t> retry_of, std::optional<std::int64_t> queued_id,
+                                 std::int64_t now_unix_ms) {
+  char why[200];
+  std::snprintf(why, sizeof why,
+                "not run: the gait's clock needs %.4g rad/s, above agent %s's %.4g rad/s (max_joint_velocity_rad_s "
+                "%.4g less torque_margin %.3g)",
+                PeakLegVelocity(runtime->config.GaitAt(point)), agent_id.c_str(), limit.usable_rad_s(),
+                limit.max_velocity_rad_s, limit.torque_margin);
+  storage::NewTrial trial{runtime->row.id, point,    agent_id, request_seq, NewLeaseToken(), now_unix_ms,
+                          now_unix_ms,     retry_of, runtime->config.ParameterNames(), source, queued_id};
+  Result<TrialRow> issued = store_->InsertIssuedTrial(trial);
+  if (!issued.ok()) {
+    if (!retry_of && !queued_id) (void)Rebuild(runtime);  // the optimiser asked for a point nothing recorded
+    return issued.status();
+  }
+  if (Status ended = store_->EndTrial(issued->id, TrialState::kFailed, why, now_unix_ms); !ended.ok()) {
+    (void)Rebuild(runtime);
+    return ended;
+  }
+  if (retry_of) runtime->retry_queue.pop_front();
+  if (queued_id) runtime->queued.pop_front();
+  if (source == storage::TrialSource::kOptimizer) runtime->optimizer->TellFailed(point);
+  (void)store_->RecordEvent({0, now_unix_ms, runtime->row.id, issued->id, agent_id, "gait_infeasible", why});
+  return Status::Ok();
 }
 
 void Scheduler::Abandon(const TrialRow& trial, const std::string& reason, std::int64_t now_unix_ms) {

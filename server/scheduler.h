@@ -75,8 +75,12 @@ class Scheduler {
   // Validates a study file and records the new study.
   Result<storage::StudyRow> CreateStudy(const std::string& study_json, std::int64_t now_unix_ms);
   // An agent's request for trial `request_seq` on `study`. A repeated request gets the same trial.
+  // A proposal whose Buehler clock is faster than `limit` allows is not issued: it is stored as a failed
+  // trial ("not run: ...", a gait_infeasible event), the optimiser is told it failed (ucl excludes the
+  // arm), and the next proposal is taken, up to kMaxInfeasiblePerRequest per request.
   WorkDecision RequestWork(const std::string& agent_id, const std::string& study, std::int64_t request_seq,
-                           std::int64_t now_unix_ms);
+                           std::int64_t now_unix_ms, const LegSpeedLimit& limit = {});
+  static constexpr int kMaxInfeasiblePerRequest = 256;
   // Validates, scores and stores a result; the optimiser hears of it only after it is stored.
   ResultDecision SubmitResult(const TrialResult& result, std::int64_t now_unix_ms);
   // Abandons every issued trial whose lease has run out; their points go back to the queue.
@@ -175,7 +179,12 @@ class Scheduler {
   Result<PriorData> LoadPrior(const StudyConfig& config);
   Result<std::unique_ptr<Optimizer>> BuildOptimizer(const StudyConfig& config);
   Result<int> CountOutstanding(const StudyRuntime& runtime, int* completed);
-  WorkDecision Issue(StudyRuntime* runtime, const std::string& agent_id, std::int64_t request_seq,
+  // Records a proposal beyond the agent's limit as a failed trial and tells its source (RequestWork).
+  Status SkipInfeasible(StudyRuntime* runtime, const std::string& agent_id, std::int64_t request_seq,
+                        const LegSpeedLimit& limit, const Point& point, storage::TrialSource source,
+                        std::optional<std::int64_t> retry_of, std::optional<std::int64_t> queued_id,
+                        std::int64_t now_unix_ms);
+  WorkDecision Issue(StudyRuntime* runtime, const std::string& agent_id, std::int64_t request_seq, const LegSpeedLimit& limit,
                      std::int64_t now_unix_ms);
   void AbandonEarlierTrials(const StudyRuntime& runtime, const std::string& agent_id, std::int64_t request_seq,
                             std::int64_t now_unix_ms);

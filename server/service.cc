@@ -192,6 +192,7 @@ void Service::OnAgentStatus() {
     if (!FromItsAgent("agent status", SendingAgent(status_reader_, sample), status.agent_id)) continue;
     if (!sample.valid_data || !sample.instance_alive) {
       // Liveliness lost or the agent unregistered: it is gone (its trial stays leased until the deadline).
+      limits_.erase(status.agent_id);
       (void)store_->MarkAgentDisconnected(status.agent_id, now);
       (void)store_->RecordEvent({0, now, std::nullopt, std::nullopt, status.agent_id, "agent_lost", "liveliness lost"});
       spdlog::info("agent {} is gone", status.agent_id);
@@ -218,6 +219,16 @@ void Service::OnAgentStatus() {
       }
     }
     if (Status stored = store_->UpsertAgent(row); !stored.ok()) spdlog::error("{}", stored.message());
+    AnnouncedLimit announced{{status.max_joint_velocity_rad_s, status.torque_margin}, ""};
+    if (std::string why; !announced.limit.Valid(&why)) {
+      announced.invalid = "its status announces an invalid limit: " + why;
+      const auto known = limits_.find(status.agent_id);
+      if (known == limits_.end() || known->second.invalid != announced.invalid) {
+        spdlog::warn("agent {}: {}", status.agent_id, announced.invalid);
+        (void)store_->RecordEvent({0, now, std::nullopt, std::nullopt, status.agent_id, "bad_agent_limits", why});
+      }
+    }
+    limits_[status.agent_id] = announced;
     // The agent's own writers, before it asks for work, so they have matched its readers by then.
     for (const Status& prepared : {assignment_writers_.Prepare(status.agent_id), ack_writers_.Prepare(status.agent_id)})
       if (!prepared.ok()) spdlog::warn("{}", prepared.message());
@@ -248,8 +259,18 @@ void Service::OnWorkRequests(Outgoing* out) {
       continue;
     }
     if (!FromItsAgent("work request", SendingAgent(work_reader_, sample), request.agent_id)) continue;
-    WorkDecision decision = scheduler_.RequestWork(request.agent_id, request.study,
-                                                   static_cast<std::int64_t>(request.request_seq), NowUnixMs());
+    const auto announced = limits_.find(request.agent_id);
+    WorkDecision decision;
+    if (announced != limits_.end() && !announced->second.invalid.empty()) {
+      decision.reason = "agent " + request.agent_id + ": " + announced->second.invalid;
+    } else if (announced == limits_.end() && request.kind == wire::AgentKind::kRobot) {
+      // A robot's limits come with its status, which may arrive after its first request.
+      decision.status = WorkStatus::kWait;
+      decision.reason = "waiting for the robot's status (the leg speeds it can follow)";
+    } else {
+      decision = scheduler_.RequestWork(request.agent_id, request.study, static_cast<std::int64_t>(request.request_seq),
+                                        NowUnixMs(), announced == limits_.end() ? LegSpeedLimit{} : announced->second.limit);
+    }
     out->assignments.push_back(Assignment(request, decision));
   }
 }

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <map>
 #include <memory>
 #include <set>
 #include <string>
@@ -84,6 +85,12 @@ class Service {
   static constexpr std::size_t kMaxForgeriesRecorded = 4096;
   static constexpr std::size_t kMaxReplyBytes = std::size_t{40} << 20;  // under the configs' 48 MiB samples
   std::set<std::string> forgeries_seen_;
+  // Each connected agent's announced leg-speed limit, or why it was refused (AgentStatus).
+  struct AnnouncedLimit {
+    LegSpeedLimit limit;
+    std::string invalid;  // non-empty: the agent announced an invalid limit and gets no work
+  };
+  std::map<std::string, AnnouncedLimit> limits_;
   wire::Participant participant_;
   wire::Writer<wire::ServerPresenceMsg> presence_writer_;
   wire::Reader<wire::ServerPresenceMsg> presence_reader_;

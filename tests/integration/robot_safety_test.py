@@ -1,7 +1,10 @@
 """Safety stops end to end, gaitopt-robot --auto against `gaitopt-sim emulate` on
 loopback DDS: a corridor too short for the gait stops the trial and the server records it failed with
 the corridor as the reason; SIGINT during a trial ramps the legs back to the stand, the trial is
-reported aborted ("interrupted"), and the agent exits cleanly."""
+reported aborted ("interrupted"), and the agent exits cleanly. The robot announces its leg-speed limit
+with its status, and the server does not hand it a gait beyond it: a queued gait whose clock needs 56.8
+rad/s (below the joints' 60, above the 54 the torque margin leaves) is recorded as not run, and the robot
+runs the next one."""
 
 import signal
 import time
@@ -63,6 +66,26 @@ def main(cluster):
     # Aborted, not failed: the server gives the point out again.
     assert state == "abandoned", f"an interrupted trial is {state}: {reason}"
     assert "interrupted" in reason, reason
+
+    # A gait beyond the robot's usable leg speed is never sent to it.
+    limits = robot_study("robot-limits", 1, 4.0)
+    limits["algorithm"] = {"name": "grid", "seed": 1}
+    limits["space"] = [{"name": "duty", "lower": 0.4, "upper": 0.8, "steps": 2},
+                       {"name": "sweep_rad", "lower": 0.6, "upper": 1.2, "steps": 2}]
+    limits["gait"]["offset_rad"] = 0.0
+    cluster.create_study(limits)
+    cluster.cli("study", "enqueue", "robot-limits", "--gait", "duty=0.8,sweep_rad=0.6")  # 2 Hz: 56.8 rad/s
+    robot = start_robot(cluster, "robot-limits", config, "robot-limits")
+    assert robot.wait(timeout=90) == 0, "gaitopt-robot did not complete the limits study"
+    rows = cluster.query("SELECT t.state, t.reason, t.parameters_json FROM trials t JOIN studies s ON s.id = t.study_id "
+                         "WHERE s.name = 'robot-limits' ORDER BY t.id")
+    assert [r[0] for r in rows] == ["failed", "completed"], rows
+    assert rows[0][1].startswith("not run: the gait's clock needs 56.83 rad/s, above agent robot-limits's 54 rad/s"), rows[0]
+    log = cluster.log("robot-limits")
+    assert "gaits up to 54 rad/s" in log, log[-2000:]
+    assert "duty 0.8," not in log, "the robot was handed the gait beyond its limit"
+    events = cluster.cli_json("events", "robot-limits")
+    assert any(e["kind"] == "gait_infeasible" for e in events["events"]), events
     assert emulator.poll() is None, "the emulator died"
 
 

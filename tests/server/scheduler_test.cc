@@ -15,6 +15,7 @@
 #include <limits>
 #include <memory>
 #include <numbers>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -819,6 +820,93 @@ TEST_F(SchedulerTest, RestartedGridStudyContinuesWithTheNextArm) {
   ASSERT_EQ(second.parameters.size(), 1u);
   EXPECT_EQ(first.parameters[0], 0.2);
   EXPECT_DOUBLE_EQ(second.parameters[0], 0.5);
+}
+
+// A ucl study on a robot whose legs turn at most 40 rad/s: at 3.4 Hz the fast return of duty >= 0.65 needs
+// more than that (8 of the 20 arms). The robot is never issued one; each is recorded once as a trial not
+// run (failed, with the speeds in its reason, a gait_infeasible event), and ucl excludes it after that one
+// failure. A restart replays the skipped proposals exactly.
+TEST_F(SchedulerTest, GaitsFasterThanTheAgentsLegsAreRecordedNotRunAndNeverIssued) {
+  const storage::StudyRow study = MustCreate(R"({"name": "limited", "budget": 12,
+    "algorithm": {"name": "ucl", "seed": 5},
+    "space": [{"name": "duty", "lower": 0.2, "upper": 0.8, "steps": 5},
+              {"name": "sweep_rad", "lower": 0.5, "upper": 2.0, "steps": 4}],
+    "gait": {"frequency_hz": 3.4, "offset_rad": 0.0},
+    "trial": {"duration_s": 10, "sample_rate_hz": 100, "settle_s": 2, "lease_grace_s": 5}})");
+  const StudyConfig& config = *scheduler_->FindConfig("limited");
+  const LegSpeedLimit limit{50.0, 0.2};  // 40 rad/s usable
+  int infeasible_arms = 0;
+  for (int d = 0; d < 5; ++d)
+    for (int s = 0; s < 4; ++s)
+      infeasible_arms += limit.Allows(config.GaitAt({0.2 + 0.15 * d, 0.5 + 0.5 * s})) ? 0 : 1;
+  ASSERT_EQ(infeasible_arms, 8);
+  for (std::int64_t seq = 1; seq <= 12; ++seq) {
+    WorkDecision work = scheduler_->RequestWork("robot", "limited", seq, kStart_ms, limit);
+    ASSERT_EQ(work.status, WorkStatus::kRun) << work.reason;
+    EXPECT_TRUE(limit.Allows(config.GaitAt(work.trial->parameters)))
+        << "issued a gait needing " << PeakLegVelocity(config.GaitAt(work.trial->parameters)) << " rad/s";
+    MustComplete(scheduler_.get(), *work.trial, "limited");
+  }
+  std::set<Point> skipped;
+  int failed = 0;
+  for (const TrialRow& trial : Trials(study.id)) {
+    const bool feasible = limit.Allows(config.GaitAt(trial.parameters));
+    if (trial.state == TrialState::kCompleted) {
+      EXPECT_TRUE(feasible);
+      continue;
+    }
+    ++failed;
+    EXPECT_EQ(trial.state, TrialState::kFailed);
+    EXPECT_FALSE(feasible);
+    EXPECT_EQ(trial.agent_id, "robot");
+    EXPECT_EQ(trial.reason.rfind("not run: the gait's clock needs ", 0), 0u) << trial.reason;
+    EXPECT_NE(trial.reason.find("above agent robot's 40 rad/s (max_joint_velocity_rad_s 50 less torque_margin 0.2)"),
+              std::string::npos)
+        << trial.reason;
+    EXPECT_TRUE(skipped.insert(trial.parameters).second) << "an infeasible arm was proposed twice";
+  }
+  EXPECT_GE(failed, 1) << "ucl never reached the infeasible region: the test shows nothing";
+  EXPECT_EQ(EventCount("gait_infeasible"), failed);
+  Scheduler restarted(store_.get());
+  ASSERT_TRUE(restarted.Load(kStart_ms + 20'000).ok());
+  EXPECT_EQ(EventCount("replay_mismatch"), 0);
+}
+
+// Without a limit (a simulation agent) every proposal is issued; with one that no gait meets, a request
+// skips kMaxInfeasiblePerRequest proposals and answers wait, naming the limit.
+TEST_F(SchedulerTest, AnAgentWithoutALimitGetsAnyGaitAndOneNoGaitMeetsWaits) {
+  const storage::StudyRow study = MustCreate(RandomStudyJson("fast", 300));
+  const StudyConfig& config = *scheduler_->FindConfig("fast");
+  const LegSpeedLimit slow{10.0, 0.0};
+  bool issued_one_beyond = false;
+  for (std::int64_t seq = 1; seq <= 20; ++seq) {
+    const TrialRow trial = MustRun("sim-1", "fast", seq);
+    issued_one_beyond |= !slow.Allows(config.GaitAt(trial.parameters));
+    MustComplete(scheduler_.get(), trial, "fast");
+  }
+  EXPECT_TRUE(issued_one_beyond);
+  WorkDecision work = scheduler_->RequestWork("robot", "fast", 1, kStart_ms, {1.0, 0.0});
+  EXPECT_EQ(work.status, WorkStatus::kWait);
+  EXPECT_EQ(work.reason, "256 proposals in a row needed legs faster than 1 rad/s (agent robot's limit); asking again");
+  EXPECT_EQ(EventCount("gait_infeasible"), Scheduler::kMaxInfeasiblePerRequest);
+  int completed = 0;
+  for (const TrialRow& trial : Trials(study.id)) completed += trial.state == TrialState::kCompleted ? 1 : 0;
+  EXPECT_EQ(completed, 20);  // the skipped proposals do not count towards the budget
+}
+
+TEST(LegSpeedLimit, PeakVelocityAndValidity) {
+  const BuehlerGait gait = BoundGait(2.0, 0.5, 1.0, 0.0);
+  EXPECT_DOUBLE_EQ(PeakLegVelocity(gait), 2.0 * (2.0 * std::numbers::pi - 1.0) / 0.5);
+  EXPECT_DOUBLE_EQ(PeakLegVelocity(BoundGait(2.0, 0.1, 1.0, 0.0)), 2.0 * 1.0 / 0.1);  // the slow sweep's
+  EXPECT_TRUE(LegSpeedLimit{}.Allows(gait));
+  EXPECT_TRUE((LegSpeedLimit{25.0, 0.0}.Allows(gait)));
+  EXPECT_FALSE((LegSpeedLimit{25.0, 0.2}.Allows(gait)));  // 21.1 rad/s needed, 20 usable
+  std::string why;
+  EXPECT_FALSE((LegSpeedLimit{-1.0, 0.0}.Valid(&why)));
+  EXPECT_NE(why.find("max_joint_velocity_rad_s must be in [0, 10000]"), std::string::npos);
+  EXPECT_FALSE((LegSpeedLimit{10.0, 1.0}.Valid(&why)));
+  EXPECT_NE(why.find("torque_margin must be in [0, 1)"), std::string::npos);
+  EXPECT_FALSE((LegSpeedLimit{std::numeric_limits<double>::quiet_NaN(), 0.0}.Valid(&why)));
 }
 
 }  // namespace
