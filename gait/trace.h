@@ -51,7 +51,22 @@ struct TrialOutcome {
   // Control-loop timing jitter where the agent measures it (RMS lateness of the loop's wake-ups after
   // their absolute deadlines), s; 0 when not measured (simulation). Sent as TrialResult.timing_jitter_s.
   double timing_jitter_s = 0.0;
+  // What energy_j measures: kEnergySources, "" when there is none.
+  std::string energy_source;
+  // The share of the gait's control ticks at which the newest feedback was older than the robot config's
+  // trace.max_feedback_lag_s (drivers or an emulator behind real time: states late or missing), [0, 1];
+  // nullopt when not measured (simulation). A study marks a trial above its trial.max_late_feedback_fraction.
+  std::optional<double> late_feedback_fraction;
 };
+
+// energy_j's sources: the battery's electrical energy (sensor_msgs/BatteryState), the joints' mechanical
+// |tau * omega| (a robot without a battery reading), and the simulator's motor model (electrical).
+inline constexpr const char* kEnergySources[] = {"battery", "joint-mechanical", "model-electrical"};
+inline bool IsEnergySource(const std::string& name) {
+  for (const char* source : kEnergySources)
+    if (name == source) return true;
+  return false;
+}
 
 // One trial's result as an agent reports it and the server judges it: whose trial, under which lease, of
 // which study, and what came of it. The wire message (wire::TrialResultMsg) and the scheduler's input

@@ -200,6 +200,9 @@ struct Wire<TrialResultMsg> {
     c->energy_j = outcome.energy_j.value_or(0.0);
     c->mass_kg = outcome.mass_kg;
     c->timing_jitter_s = outcome.timing_jitter_s;
+    c->energy_source = Borrow(outcome.energy_source);
+    c->has_late_feedback = outcome.late_feedback_fraction.has_value();
+    c->late_feedback_fraction = outcome.late_feedback_fraction.value_or(0.0);
   }
   static TrialResultMsg FromWire(const C& c) {
     TrialResultMsg m;
@@ -214,6 +217,8 @@ struct Wire<TrialResultMsg> {
     if (c.has_energy) outcome.energy_j = c.energy_j;
     outcome.mass_kg = c.mass_kg;
     outcome.timing_jitter_s = c.timing_jitter_s;
+    outcome.energy_source = Copy(c.energy_source);
+    if (c.has_late_feedback) outcome.late_feedback_fraction = c.late_feedback_fraction;
     return m;
   }
 };

@@ -60,6 +60,8 @@ json TrialJson(const TrialRow& trial, const std::vector<std::string>& names) {
   row["energy_j"] = Optional(m.energy_j);
   row["specific_resistance"] = Optional(m.specific_resistance);
   row["timing_jitter_s"] = has ? json(m.timing_jitter_s) : json(nullptr);
+  row["energy_source"] = has && !m.energy_source.empty() ? json(m.energy_source) : json(nullptr);
+  row["late_feedback_fraction"] = Optional(m.late_feedback_fraction);
   return row;
 }
 

@@ -66,6 +66,9 @@ class TrialRun {
   double energy_j_ = 0.0;
   bool have_effort_ = false;
   double last_effort_stamp_ = 0.0;
+  std::int64_t gait_feedback_ = 0;  // feedback polls during the gait ...
+  std::int64_t late_feedback_ = 0;  // ... at which the newest joint state was older than trace.max_feedback_lag_s
+  double worst_feedback_lag_s_ = 0.0;
   std::int64_t command_failures_ = 0;
 
   std::optional<Ramp> stop_ramp_;
@@ -103,6 +106,13 @@ void TrialRun::PollFeedback(double t_s, bool in_gait) {
       joints_ = sample;
       last_joint_s_ = t_s;
     }
+  }
+  if (in_gait && joints_) {
+    // How old the newest joint state is at this tick: late delivery and missing states alike.
+    const double age_s = joints_->stamp_unix_s != 0.0 ? unix0_ + t_s - joints_->stamp_unix_s : t_s - last_joint_s_;
+    ++gait_feedback_;
+    if (age_s > config_.trace.max_feedback_lag_s) ++late_feedback_;
+    worst_feedback_lag_s_ = std::max(worst_feedback_lag_s_, age_s);
   }
   Result<std::vector<MocapSample>> frames = mocap_.Poll(unix0_ + t_s);
   if (!frames.ok()) return;
@@ -191,6 +201,13 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
                1e6 * timing.rms_lateness_s, 1e6 * timing.max_lateness_s, timing.overruns, command_failures_);
   TrialOutcome outcome = Fail("");
   outcome.timing_jitter_s = timing.rms_lateness_s;
+  if (gait_feedback_ > 0) {
+    outcome.late_feedback_fraction = static_cast<double>(late_feedback_) / static_cast<double>(gait_feedback_);
+    const auto log = *outcome.late_feedback_fraction > 0.05 ? spdlog::level::warn : spdlog::level::info;
+    spdlog::log(log, "trial {}: at {} of {} control ticks the newest joint state was more than {} s old (worst {:.1f} ms)",
+                request_.trial_id, late_feedback_, gait_feedback_, config_.trace.max_feedback_lag_s,
+                1e3 * worst_feedback_lag_s_);
+  }
   if (stop_ramp_) {
     outcome.kind = stop_kind_;
     outcome.reason = stop_reason_;
@@ -206,7 +223,10 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
   }
   outcome.kind = OutcomeKind::kCompleted;
   outcome.trace = std::move(trace).value();
-  if (have_effort_) outcome.energy_j = energy_j_;
+  if (have_effort_) {
+    outcome.energy_j = energy_j_;
+    outcome.energy_source = "joint-mechanical";
+  }
   return outcome;
 }
 

@@ -258,6 +258,7 @@ Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::st
   if (const json* trace = f.Find("trace"); trace != nullptr) {
     Fields t(*trace, "trace", &error);
     t.Number("max_gap_s", 0.0, 5.0, &config.trace.max_gap_s);
+    t.Number("max_feedback_lag_s", 0.001, 5.0, &config.trace.max_feedback_lag_s);
     t.RejectUnknown();
   }
   if (const json* check = f.Find("check"); check != nullptr) {

@@ -89,6 +89,10 @@ struct SafetyConfig {
 
 struct TraceConfig {
   double max_gap_s = 0.1;  // motion-capture gaps up to this are interpolated; longer ones fail the trial
+  // Feedback is late at a control tick when the newest joint state is older than this (by its stamp): the
+  // trial reports the late share of its gait's ticks (late_feedback_fraction), which the study judges
+  // (drivers, or an emulator, behind real time: states delivered late or not at all).
+  double max_feedback_lag_s = 0.02;
 };
 
 // The health check of the drivers before the first trial and on demand (health_check.h).

@@ -226,7 +226,7 @@ std::string Trials(const json& answer, bool csv) {
   if (csv) {
     // Columns added later go at the end, so scripts that read the older ones by position keep working.
     header.insert(header.end(), {"issued_unix_ms", "finished_unix_ms", "reason", "deadline_unix_ms", "retry_of",
-                                 "timing_jitter_s", "source"});
+                                 "timing_jitter_s", "source", "energy_source", "late_feedback_fraction"});
   } else {
     header.insert(header.end(), {"finished", "reason"});
   }
@@ -251,6 +251,8 @@ std::string Trials(const json& answer, bool csv) {
       row.push_back(trial.at("retry_of").is_null() ? "" : trial.at("retry_of").dump());
       row.push_back(Number(trial.at("timing_jitter_s"), format));
       row.push_back(source);
+      row.push_back(trial.value("energy_source", json(nullptr)).is_null() ? "" : Text(trial.at("energy_source")));
+      row.push_back(Number(trial.value("late_feedback_fraction", json(nullptr)), format));
     }
     rows.push_back(row);
   }

@@ -680,6 +680,14 @@ Status Scheduler::ValidateTrace(const TrialResult& result, const StudyConfig& co
   if (result.outcome.energy_j && (!std::isfinite(*result.outcome.energy_j) || *result.outcome.energy_j < 0.0))
     return Status::InvalidArgument("energy_j must be finite and non-negative");
   if (!std::isfinite(result.outcome.mass_kg) || result.outcome.mass_kg < 0.0) return Status::InvalidArgument("mass_kg must be finite and >= 0");
+  const std::string& source = result.outcome.energy_source;
+  if (!source.empty() && !IsEnergySource(source))
+    return Status::InvalidArgument("energy_source '" + source.substr(0, 64) +
+                                   "' is not battery, joint-mechanical or model-electrical");
+  if (!source.empty() && !result.outcome.energy_j) return Status::InvalidArgument("energy_source without energy_j");
+  if (const std::optional<double>& late = result.outcome.late_feedback_fraction;
+      late && (!std::isfinite(*late) || *late < 0.0 || *late > 1.0))
+    return Status::InvalidArgument("late_feedback_fraction must be in [0, 1], got " + FormatNumber(*late));
   return Status::Ok();
 }
 
@@ -740,12 +748,24 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   metrics.energy_j = result.outcome.energy_j;
   if (result.outcome.energy_j) metrics.specific_resistance = SpecificResistance(*result.outcome.energy_j, result.outcome.mass_kg, metrics.distance_m);
   metrics.timing_jitter_s = result.outcome.timing_jitter_s;
+  metrics.energy_source = result.outcome.energy_source;
+  metrics.late_feedback_fraction = result.outcome.late_feedback_fraction;
+  if (metrics.late_feedback_fraction && *metrics.late_feedback_fraction > config.trial.max_late_feedback_fraction) {
+    char note[200];
+    std::snprintf(note, sizeof note,
+                  "timing degraded: %.1f%% of the feedback arrived late (above trial.max_late_feedback_fraction "
+                  "%.1f%%): the drivers, or an emulator standing in for them, fell behind real time",
+                  100.0 * *metrics.late_feedback_fraction, 100.0 * config.trial.max_late_feedback_fraction);
+    metrics.note = note;
+  }
   Result<bool> completed = store_->CompleteTrial(trial.id, metrics, result.outcome.trace, now_unix_ms);
   if (!completed.ok())
     return IsPassing(completed.code())
                ? Defer(result, trial.study_id, "could not store the result yet: " + completed.message(), now_unix_ms)
                : Reject(result, trial.study_id, "could not store the result: " + completed.message(), now_unix_ms);
   results_waiting_.erase(trial.id);
+  if (!metrics.note.empty())
+    (void)store_->RecordEvent({0, now_unix_ms, trial.study_id, trial.id, result.agent_id, "timing_degraded", metrics.note});
   if (trial.source == storage::TrialSource::kOptimizer) runtime->optimizer->Tell(trial.parameters, metrics.cost);
   else runtime->optimizer->Observe(trial.parameters, metrics.cost);
   ScheduleModelWork(runtime, now_unix_ms);

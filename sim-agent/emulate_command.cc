@@ -90,6 +90,10 @@ void AddOptions(CLI::App* sub, EmulateConfig* config) {
   sub->add_option("--pose-stamp-offset-s", o.pose_stamp_offset_s,
                   "added to the motion-capture stamps (a bridge whose computer's clock is off)")
       ->check(CLI::Range(-3600.0, 3600.0))->capture_default_str();
+  sub->add_option("--stall-every-s", o.stall_every_s,
+                  "stall the loop this often (0 = never), as a loaded host would: for timing tests")
+      ->check(CLI::Range(0.0, 3600.0))->capture_default_str();
+  sub->add_option("--stall-s", o.stall_s, "how long each stall lasts")->check(CLI::Range(0.0, 10.0))->capture_default_str();
   sub->add_option("--seed", o.seed, "seed of the pose noise")->capture_default_str();
   sub->add_option("--record", o.record_path,
                   "write the ground truth at each pose publication to this CSV (t_s,x_m,z_m,pitch_rad; t_s = the "

@@ -87,6 +87,8 @@ Status EmulatorOptions::Validate() const {
   if (Status s = CheckRange(pose_y_m, -100.0, 100.0, "pose_y_m"); !s.ok()) return s;
   if (Status s = CheckRange(pose_noise_m, 0.0, 0.05, "pose_noise_m"); !s.ok()) return s;
   if (Status s = CheckRange(pose_stamp_offset_s, -3600.0, 3600.0, "pose_stamp_offset_s"); !s.ok()) return s;
+  if (Status s = CheckRange(stall_every_s, 0.0, 3600.0, "stall_every_s"); !s.ok()) return s;
+  if (Status s = CheckRange(stall_s, 0.0, 10.0, "stall_s"); !s.ok()) return s;
   return Status::Ok();
 }
 
@@ -391,6 +393,7 @@ void Emulator::WarnWhenBehind(double now_s, const EmulatorStats& stats, RunClock
 Result<EmulatorStats> Emulator::Run(const std::atomic<bool>& stop) {
   EmulatorStats stats;
   RunClock clock(options_, model_.time_s());
+  double next_stall_s = options_.stall_every_s;
   while (!stop.load()) {
     const double next_s = std::min({clock.loop.next_s(), clock.joint_states.next_s(), clock.poses.next_s()});
     if (options_.duration_s > 0.0 && next_s >= options_.duration_s) break;
@@ -406,6 +409,10 @@ Result<EmulatorStats> Emulator::Run(const std::atomic<bool>& stop) {
       clock.loop.Served(now_s, &stats.overruns);
     }
     WarnWhenBehind(now_s, stats, &clock);
+    if (options_.stall_every_s > 0.0 && options_.stall_s > 0.0 && now_s >= next_stall_s) {
+      next_stall_s += options_.stall_every_s;
+      std::this_thread::sleep_for(std::chrono::duration_cast<SteadyClock::duration>(ToNanoseconds(options_.stall_s)));
+    }
   }
   if (io_->record.is_open()) {
     io_->record.flush();

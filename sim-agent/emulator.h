@@ -90,6 +90,10 @@ struct EmulatorOptions {
   double pose_noise_m = 0.0;  // std dev of Gaussian noise added to the published position, [0, 0.05]
   // Added to the motion-capture stamps, as by a bridge on a computer whose clock is off, [-3600, 3600].
   double pose_stamp_offset_s = 0.0;
+  // A host that stalls the emulator: every stall_every_s of the run, the loop sleeps stall_s on top of its
+  // work (0 = never), so that it falls behind real time as on a loaded machine; for timing tests.
+  double stall_every_s = 0.0;  // [0, 3600]
+  double stall_s = 0.0;        // [0, 10]
   std::uint64_t seed = 1;     // of that noise
   // When set, the ground truth at each pose publication, CSV "t_s,x_m,z_m,pitch_rad": t_s the pose's
   // stamp in Unix seconds, x/z the body centre (noise-free), pitch nose-up positive.

@@ -56,6 +56,7 @@ TrialOutcome SimBody::RunTrial(const TrialRequest& request, const std::atomic<bo
   outcome.kind = OutcomeKind::kCompleted;
   outcome.trace = gap_ ? gap_->FinishTrial(*record, spec) : std::move(record->trace);
   outcome.energy_j = record->energy_j;
+  outcome.energy_source = "model-electrical";
   outcome.mass_kg = record->mass_kg;
   return outcome;
 }

@@ -24,7 +24,7 @@ class Database;
 class Transaction;
 }
 
-inline constexpr int kSchemaVersion = 9;
+inline constexpr int kSchemaVersion = 10;
 
 enum class TrialState { kIssued, kCompleted, kFailed, kAbandoned };
 const char* TrialStateName(TrialState state);  // "issued", "completed", "failed", "abandoned"
@@ -73,6 +73,9 @@ struct TrialMetrics {
   std::optional<double> energy_j;
   std::optional<double> specific_resistance;
   double timing_jitter_s = 0.0;
+  std::string energy_source;                    // v10: what energy_j measures (TrialOutcome), "" for none
+  std::optional<double> late_feedback_fraction;  // v10: NULL when not measured
+  std::string note;  // stored as the completed trial's reason: "" or why its data is suspect
 };
 
 struct TrialRow {

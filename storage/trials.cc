@@ -151,10 +151,11 @@ Result<bool> ServerStore::CompleteTrial(std::int64_t trial_id, const TrialMetric
   const std::int64_t step = told->second;
   if (Status ran = db_->Run(
           "UPDATE trials SET state = 'completed', finished_unix_ms = ?, tell_step = ?, cost = ?, speed_mps = ?, "
-          "harmonic_score = ?, reward = ?, distance_m = ?, energy_j = ?, specific_resistance = ?, timing_jitter_s = ? "
-          "WHERE id = ? AND state = 'issued'",
+          "harmonic_score = ?, reward = ?, distance_m = ?, energy_j = ?, specific_resistance = ?, timing_jitter_s = ?, "
+          "energy_source = ?, late_feedback_fraction = ?, reason = ? WHERE id = ? AND state = 'issued'",
           now_unix_ms, step, metrics.cost, metrics.speed_mps, metrics.harmonic_score, metrics.reward,
-          metrics.distance_m, metrics.energy_j, metrics.specific_resistance, metrics.timing_jitter_s, trial_id);
+          metrics.distance_m, metrics.energy_j, metrics.specific_resistance, metrics.timing_jitter_s,
+          metrics.energy_source, metrics.late_feedback_fraction, metrics.note, trial_id);
       !ran.ok())
     return ran;
 

@@ -121,6 +121,7 @@ void CheckTrialAndCost(Checker& c, const StudyConfig& config) {
   c.Range("trial.sample_rate_hz", trial.sample_rate_hz, kMinSampleRateHz, kMaxSampleRateHz);
   c.Range("trial.settle_s", trial.settle_s, 0.0, trial.duration_s, false, true);
   c.Range("trial.lease_grace_s", trial.lease_grace_s, 0.5, 3600.0);
+  c.Range("trial.max_late_feedback_fraction", trial.max_late_feedback_fraction, 0.0, 1.0);
   c.Range("cost.alpha", config.cost.alpha, 0.0, 1.0);
   c.Range("cost.harmonics", config.cost.harmonics, 1, 50);
   // The window must stay below the lowest driving frequency the study can propose (eq. 2: f < w).
@@ -385,7 +386,8 @@ std::string StudyToJson(const StudyConfig& config) {
   root["trial"] = {{"duration_s", config.trial.duration_s},
                    {"sample_rate_hz", config.trial.sample_rate_hz},
                    {"settle_s", config.trial.settle_s},
-                   {"lease_grace_s", config.trial.lease_grace_s}};
+                   {"lease_grace_s", config.trial.lease_grace_s},
+                   {"max_late_feedback_fraction", config.trial.max_late_feedback_fraction}};
   root["cost"] = {{"alpha", config.cost.alpha}, {"harmonics", config.cost.harmonics}, {"window_hz", config.cost.window_hz}};
   if (config.noise_sd > 0.0) root["cost"]["noise_sd"] = config.noise_sd;
   if (config.prior_study) root["prior"] = {{"study", *config.prior_study}};

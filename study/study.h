@@ -55,6 +55,9 @@ struct TrialSettings {
   double sample_rate_hz = 100.0;
   double settle_s = 2.0;
   double lease_grace_s = 30.0;  // lease deadline = issue time + duration + grace
+  // A result whose late_feedback_fraction exceeds this is marked (a timing_degraded event, `trials`):
+  // its drivers, or the emulator standing in for them, fell behind real time while it ran.
+  double max_late_feedback_fraction = 0.05;
 };
 
 // "algorithm" settings of a nelder-mead study (scipy's names and defaults). Without an initial simplex

@@ -178,12 +178,15 @@ void ReadGait(Reader& r, const json& root, StudyConfig* config) {
 void ReadTrialAndCost(Reader& r, const json& root, StudyConfig* config) {
   const json trial = root.value("trial", json::object());
   if (!r.RequireObject(trial, "trial")) return;
-  r.RejectUnknown(trial, "trial", {"duration_s", "sample_rate_hz", "settle_s", "lease_grace_s"});
+  r.RejectUnknown(trial, "trial", {"duration_s", "sample_rate_hz", "settle_s", "lease_grace_s",
+                                   "max_late_feedback_fraction"});
   const TrialSettings defaults;
   config->trial.duration_s = r.Number(trial, "duration_s", "trial", defaults.duration_s);
   config->trial.sample_rate_hz = r.Number(trial, "sample_rate_hz", "trial", defaults.sample_rate_hz);
   config->trial.settle_s = r.Number(trial, "settle_s", "trial", defaults.settle_s);
   config->trial.lease_grace_s = r.Number(trial, "lease_grace_s", "trial", defaults.lease_grace_s);
+  config->trial.max_late_feedback_fraction =
+      r.Number(trial, "max_late_feedback_fraction", "trial", defaults.max_late_feedback_fraction);
 
   const json cost = root.value("cost", json::object());
   if (!r.RequireObject(cost, "cost")) return;

@@ -91,6 +91,9 @@ Result<TrialRow> ReadTrial(const Statement& row) {
     metrics.energy_j = row.OptionalDouble(20);
     metrics.specific_resistance = row.OptionalDouble(21);
     metrics.timing_jitter_s = row.OptionalDouble(22).value_or(0.0);
+    metrics.energy_source = row.Text(24);
+    metrics.late_feedback_fraction = row.OptionalDouble(25);
+    metrics.note = trial.reason;
     trial.metrics = metrics;
   }
   Result<TrialSource> source = ParseTrialSource(row.Text(23), trial.id);

@@ -188,6 +188,11 @@ WHERE algorithm = 'ucl' AND json_valid(config_json)
   AND json_type(config_json, '$.algorithm') = 'object'
   AND json_type(config_json, '$.algorithm.failed_arms') IS NULL;
 )sql",
+    // v10: what a trial's energy_j measures, and the share of its feedback that arrived late.
+    R"sql(
+ALTER TABLE trials ADD COLUMN energy_source TEXT NOT NULL DEFAULT '';
+ALTER TABLE trials ADD COLUMN late_feedback_fraction REAL;
+)sql",
 };
 
 inline constexpr const char* kOutboxMigrations[] = {
@@ -213,6 +218,11 @@ CREATE TABLE outbox (
   accepted         INTEGER,
   ack_reason       TEXT
 );
+)sql",
+    // v2: the outcome's energy source and late-feedback share.
+    R"sql(
+ALTER TABLE outbox ADD COLUMN energy_source TEXT NOT NULL DEFAULT '';
+ALTER TABLE outbox ADD COLUMN late_feedback_fraction REAL;
 )sql",
 };
 

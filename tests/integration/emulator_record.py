@@ -73,11 +73,17 @@ def check_traces(cluster, study, record_path, robot_label, budget, duration_s, n
     starts = {int(m.group(1)): float(m.group(2)) for m in re.finditer(r"trial (\d+): gait started at ([0-9.]+)", log)}
     record = load_record(record_path)
     times = [row[0] for row in record]
-    rows = cluster.query("SELECT t.id, t.timing_jitter_s, tr.samples, tr.sample_rate_hz, tr.t_s, tr.z_m, tr.x_m "
+    rows = cluster.query("SELECT t.id, t.timing_jitter_s, tr.samples, tr.sample_rate_hz, tr.t_s, tr.z_m, tr.x_m, "
+                         "t.energy_j, t.energy_source, t.late_feedback_fraction "
                          "FROM trials t JOIN traces tr ON tr.trial_id = t.id JOIN studies s ON s.id = t.study_id "
                          "WHERE t.state = 'completed' AND s.name = ?", (study,))
     assert len(rows) == budget, f"{study}: expected {budget} completed trials with traces, found {len(rows)}"
-    for trial_id, jitter_s, n, rate, t_blob, z_blob, x_blob in rows:
+    for trial_id, jitter_s, n, rate, t_blob, z_blob, x_blob, energy_j, energy_source, late in rows:
+        # The emulator's joint states carry effort and velocity: the robot measures the joints' mechanical
+        # energy, labelled as such, and the share of its feedback that arrived late.
+        assert energy_j is not None and energy_j > 0 and energy_source == "joint-mechanical", \
+            f"trial {trial_id}: energy {energy_j} J from '{energy_source}'"
+        assert late is not None and 0.0 <= late <= 1.0, f"trial {trial_id}: late feedback share {late}"
         assert n == round(duration_s * 100) and rate == 100, f"trial {trial_id}: {n} samples at {rate} Hz"
         assert jitter_s is not None and 0.0 < jitter_s < 0.01, f"trial {trial_id}: loop jitter {jitter_s} s"
         t, z, x = doubles(t_blob, n), doubles(z_blob, n), doubles(x_blob, n)
@@ -98,7 +104,7 @@ def check_traces(cluster, study, record_path, robot_label, budget, duration_s, n
         swing = math.sqrt(sum((v[1] - mean_truth) ** 2 for v in truth) / n)
         print(f"{study} trial {trial_id}: height error rms {1e3 * rms_z:.2f} mm, mean {1e3 * mean_z:.2f} mm; track "
               f"error rms {1e3 * rms_x:.2f} mm; body height oscillation {1e3 * swing:.2f} mm; noise "
-              f"{1e3 * noise_m:.1f} mm; loop jitter {1e6 * jitter_s:.0f} us")
+              f"{1e3 * noise_m:.1f} mm; loop jitter {1e6 * jitter_s:.0f} us; late feedback {100 * late:.1f}%")
         # The body moves (so a misaligned trace would show) and the stored trace is the truth plus noise.
         assert swing > noise_m, f"trial {trial_id}: the body barely moved ({swing} m)"
         assert rms_z < 1.5 * noise_m, f"trial {trial_id}: height trace off the emulator's record by {rms_z} m rms"

@@ -4,7 +4,8 @@ the corridor as the reason; SIGINT during a trial ramps the legs back to the sta
 reported aborted ("interrupted"), and the agent exits cleanly. The robot announces its leg-speed limit
 with its status, and the server does not hand it a gait beyond it: a queued gait whose clock needs 56.8
 rad/s (below the joints' 60, above the 54 the torque margin leaves) is recorded as not run, and the robot
-runs the next one."""
+runs the next one. A trial during which the emulator stalls (falls behind real time) is stored marked
+"timing degraded" with the share of late feedback, and a timing_degraded event."""
 
 import signal
 import time
@@ -87,6 +88,28 @@ def main(cluster):
     events = cluster.cli_json("events", "robot-limits")
     assert any(e["kind"] == "gait_infeasible" for e in events["events"]), events
     assert emulator.poll() is None, "the emulator died"
+
+    # An emulator that stalls 40 ms every 0.2 s: the robot's feedback is stale a tenth of the time (more
+    # than trace.max_feedback_lag_s, 20 ms, old for 20 of every 200 ms), and the trial is marked.
+    cluster.kill(emulator, signal.SIGTERM)
+    stalled = cluster._spawn("emulator-stalled", [cluster.binary("sim-agent/gaitopt-sim"), "emulate",
+                                                  "--stall-every-s", "0.2", "--stall-s", "0.04"])
+    cluster.create_study(robot_study("robot-stalled", 1, 4.0))
+    robot = start_robot(cluster, "robot-stalled", config, "robot-stalled")
+    assert robot.wait(timeout=90) == 0, "gaitopt-robot did not complete the study beside a stalling emulator"
+    rows = cluster.query("SELECT t.state, t.reason, t.late_feedback_fraction FROM trials t "
+                         "JOIN studies s ON s.id = t.study_id WHERE s.name = 'robot-stalled'")
+    # A stall can also leave a leg behind long enough for a following-error stop (as on a loaded host):
+    # such a trial fails, with that reason, and the next one runs.
+    for state, reason, _ in rows[:-1]:
+        assert state == "failed" and "following error" in reason, (state, reason)
+    state, reason, late = rows[-1]
+    print(f"stalled emulator: {state}, late feedback {late}, reason: {reason}")
+    assert state == "completed" and late is not None and late > 0.05, (state, late, reason)
+    assert reason.startswith("timing degraded: "), reason
+    events = cluster.cli_json("events", "robot-stalled")["events"]
+    assert any(e["kind"] == "timing_degraded" for e in events), events
+    assert "falling behind real time" in cluster.log("emulator-stalled"), "the emulator did not say it fell behind"
 
 
 if __name__ == "__main__":

@@ -894,6 +894,45 @@ TEST_F(SchedulerTest, AnAgentWithoutALimitGetsAnyGaitAndOneNoGaitMeetsWaits) {
   EXPECT_EQ(completed, 20);  // the skipped proposals do not count towards the budget
 }
 
+// A result whose feedback arrived late more often than the study's trial.max_late_feedback_fraction (5%
+// by default) is stored, marked in its reason and with a timing_degraded event; one within it is not; an
+// out-of-range share or an unknown energy source is refused.
+TEST_F(SchedulerTest, ResultsWithLateFeedbackAreMarkedAndMalformedQualityFieldsRefused) {
+  MustCreate(RandomStudyJson("timed", 5));
+  const TrialRow late = MustRun("robot-1", "timed", 1);
+  TrialResult result = Completed(late, "timed");
+  result.outcome.energy_source = "joint-mechanical";
+  result.outcome.late_feedback_fraction = 0.123;
+  ASSERT_TRUE(scheduler_->SubmitResult(result, kStart_ms + 11'000).accepted);
+  const TrialRow stored = Stored(late.id);
+  EXPECT_EQ(stored.state, TrialState::kCompleted);
+  EXPECT_EQ(stored.reason.rfind("timing degraded: 12.3% of the feedback arrived late (above "
+                                "trial.max_late_feedback_fraction 5.0%)", 0), 0u) << stored.reason;
+  EXPECT_EQ(stored.metrics->energy_source, "joint-mechanical");
+  EXPECT_EQ(stored.metrics->late_feedback_fraction, 0.123);
+  EXPECT_EQ(EventCount("timing_degraded"), 1);
+
+  const TrialRow prompt = MustRun("robot-1", "timed", 2);
+  result = Completed(prompt, "timed");
+  result.outcome.late_feedback_fraction = 0.01;
+  ASSERT_TRUE(scheduler_->SubmitResult(result, kStart_ms + 11'000).accepted);
+  EXPECT_EQ(Stored(prompt.id).reason, "");
+  EXPECT_EQ(EventCount("timing_degraded"), 1);
+
+  const TrialRow bad = MustRun("robot-1", "timed", 3);
+  for (double share : {-0.1, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
+    result = Completed(bad, "timed");
+    result.outcome.late_feedback_fraction = share;
+    ExpectRejected(bad, result, "late_feedback_fraction must be in [0, 1]");
+  }
+  result = Completed(bad, "timed");
+  result.outcome.energy_source = "vibes";
+  ExpectRejected(bad, result, "energy_source 'vibes' is not battery, joint-mechanical or model-electrical");
+  result.outcome.energy_source = "battery";
+  result.outcome.energy_j.reset();
+  ExpectRejected(bad, result, "energy_source without energy_j");
+}
+
 TEST(LegSpeedLimit, PeakVelocityAndValidity) {
   const BuehlerGait gait = BoundGait(2.0, 0.5, 1.0, 0.0);
   EXPECT_DOUBLE_EQ(PeakLegVelocity(gait), 2.0 * (2.0 * std::numbers::pi - 1.0) / 0.5);

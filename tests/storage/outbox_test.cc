@@ -27,6 +27,8 @@ class OutboxTest : public ::testing::Test {
     entry.outcome.kind = OutcomeKind::kCompleted;
     entry.outcome.trace = Trace{100.0, {0.0, 0.01}, {0.1, 0.11}, {0.0, 0.002}, {0.0, 0.0}};
     entry.outcome.energy_j = 12.0;
+    entry.outcome.energy_source = "joint-mechanical";
+    entry.outcome.late_feedback_fraction = 0.0625;
     entry.outcome.mass_kg = 4.225;
     entry.created_unix_ms = static_cast<std::int64_t>(trial_id);
     return entry;
@@ -66,6 +68,8 @@ TEST_F(OutboxTest, ResultSurvivesReopeningUntilAcknowledged) {
   EXPECT_EQ((*pending)[1].lease_token, 0x8000000000000001ULL);
   EXPECT_EQ((*pending)[1].outcome.trace.x_m, (std::vector<double>{0.0, 0.002}));
   EXPECT_EQ((*pending)[1].outcome.energy_j, 12.0);
+  EXPECT_EQ((*pending)[1].outcome.energy_source, "joint-mechanical");
+  EXPECT_EQ((*pending)[1].outcome.late_feedback_fraction, 0.0625);
   ASSERT_TRUE((*reopened)->MarkAcked(7, true, "", 100).ok());
   EXPECT_EQ((*reopened)->Pending()->size(), 1u);
   EXPECT_EQ(*(*reopened)->CountAcked(true), 1);

@@ -121,7 +121,7 @@ TEST_P(ServerStoreTest, CompletingTheLastTrialOfTheBudgetCompletesTheStudy) {
   const StudyRow study = MakeStudy("bound", 2);
   const TrialRow first = Issue(study.id, "sim-a", 1);
   const TrialRow second = Issue(study.id, "sim-b", 1);
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, ""};
   Result<bool> done = store_->CompleteTrial(first.id, metrics, MakeTrace(), 2000);
   ASSERT_TRUE(done.ok()) << done.message();
   EXPECT_FALSE(*done);
@@ -148,7 +148,7 @@ TEST_P(ServerStoreTest, TrialCountsFollowEveryStateChangeOfTheStudysTrials) {
   Issue(other.id, "sim-d", 1);
   EXPECT_EQ(counts(study.id), std::pair(3, 0));
   EXPECT_EQ(counts(other.id), std::pair(1, 0));
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, ""};
   ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
   EXPECT_EQ(counts(study.id), std::pair(2, 1));
   ASSERT_TRUE(store_->EndTrial(b.id, TrialState::kFailed, "fell over", 2100).ok());
@@ -165,7 +165,7 @@ TEST_P(ServerStoreTest, TrialCountsFollowEveryStateChangeOfTheStudysTrials) {
 TEST_P(ServerStoreTest, CompletedTrialStoresTraceAndMetricsAndCannotCompleteTwice) {
   const StudyRow study = MakeStudy("bound", 5);
   const TrialRow trial = Issue(study.id, "sim-a", 1);
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.001};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.001, "joint-mechanical", 0.25, "timing degraded: test"};
   const Trace trace = MakeTrace();
   ASSERT_TRUE(store_->CompleteTrial(trial.id, metrics, trace, 2000).ok());
   Result<bool> again = store_->CompleteTrial(trial.id, metrics, trace, 2100);
@@ -178,6 +178,9 @@ TEST_P(ServerStoreTest, CompletedTrialStoresTraceAndMetricsAndCannotCompleteTwic
   ASSERT_TRUE(row.ok() && row->has_value() && (*row)->metrics.has_value());
   EXPECT_DOUBLE_EQ((*row)->metrics->cost, -12.5);
   EXPECT_DOUBLE_EQ(*(*row)->metrics->specific_resistance, 0.3);
+  EXPECT_EQ((*row)->metrics->energy_source, "joint-mechanical");
+  EXPECT_EQ((*row)->metrics->late_feedback_fraction, 0.25);
+  EXPECT_EQ((*row)->reason, "timing degraded: test");
   EXPECT_EQ((*row)->finished_unix_ms, 2000);
 }
 
@@ -203,7 +206,7 @@ TEST_P(ServerStoreTest, AskAndTellStepsOrderTheHistory) {
   const StudyRow study = MakeStudy("bound", 5);
   const TrialRow a = Issue(study.id, "sim-a", 1);
   const TrialRow b = Issue(study.id, "sim-b", 1);
-  TrialMetrics metrics{-1.0, 0.1, 2.0, 1.0, 1.0, std::nullopt, std::nullopt, 0.0};
+  TrialMetrics metrics{-1.0, 0.1, 2.0, 1.0, 1.0, std::nullopt, std::nullopt, 0.0, "", std::nullopt, ""};
   ASSERT_TRUE(store_->CompleteTrial(b.id, metrics, MakeTrace(), 2000).ok());
   ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2100).ok());
   Result<std::vector<TrialRow>> trials = store_->TrialsOfStudy(study.id);
@@ -320,17 +323,19 @@ TEST_P(ServerStoreFileTest, VersionSixDatabaseGetsItsTrialCountsOnMigration) {
   const TrialRow a = Issue(study.id, "sim-a", 1);
   Issue(study.id, "sim-b", 1);
   Issue(study.id, "sim-c", 1);
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, ""};
   ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
   store_.reset();
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  // Back to version 6 as it was: no triggers, no count columns, no model update plans (v8).
+  // Back to version 6 as it was: no triggers, no count columns, no model update plans (v8), no trial
+  // quality columns (v10).
   ASSERT_EQ(sqlite3_exec(db,
                          "DROP TRIGGER trials_counted_on_insert; DROP TRIGGER trials_counted_on_update; "
                          "DROP TRIGGER trials_counted_on_delete; ALTER TABLE studies DROP COLUMN issued_trials; "
                          "ALTER TABLE studies DROP COLUMN completed_trials; ALTER TABLE model_updates DROP COLUMN plan; "
-                         "PRAGMA user_version=6",
+                         "ALTER TABLE trials DROP COLUMN energy_source; "
+                         "ALTER TABLE trials DROP COLUMN late_feedback_fraction; PRAGMA user_version=6",
                          nullptr, nullptr, nullptr),
             SQLITE_OK)
       << sqlite3_errmsg(db);
@@ -368,7 +373,12 @@ TEST_P(ServerStoreFileTest, VersionEightUclStudiesKeepThePapersIndexOnMigration)
   store_.reset();
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "PRAGMA user_version=8", nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  ASSERT_EQ(sqlite3_exec(db,
+                         "ALTER TABLE trials DROP COLUMN energy_source; "
+                         "ALTER TABLE trials DROP COLUMN late_feedback_fraction; PRAGMA user_version=8",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK)
+      << sqlite3_errmsg(db);
   sqlite3_close(db);
   store_ = Open();
   ASSERT_NE(store_, nullptr);
@@ -399,7 +409,7 @@ TEST_P(ServerStoreFileTest, ABatchCommitsTogetherAndAFailureInsideItUndoesOnlyIt
     EXPECT_TRUE(trial.ok() && trial->has_value());
     return trial.ok() && trial->has_value() ? (*trial)->state : TrialState::kAbandoned;
   };
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, ""};
   {
     ServerStore::Batch batch(store_.get());
     ASSERT_TRUE(batch.begun().ok()) << batch.begun().message();
