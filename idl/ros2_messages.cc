@@ -148,6 +148,20 @@ Qos MakeQos(const Ros2QosProfile& profile, bool for_writer) {
   return qos;
 }
 
+// float32[] (sensor_msgs/BatteryState), whose sequence type only the ROS 2 IDL's generated headers define.
+inline dds_sequence_float Borrow(const std::vector<float>& values) {
+  dds_sequence_float seq{};
+  seq._maximum = seq._length = static_cast<uint32_t>(values.size());
+  seq._buffer = const_cast<float*>(values.data());
+  seq._release = false;
+  return seq;
+}
+
+inline std::vector<float> Copy(const dds_sequence_float& seq) {
+  if (seq._buffer == nullptr) return {};
+  return std::vector<float>(seq._buffer, seq._buffer + seq._length);
+}
+
 std::string CheckedTopicName(const std::string& ros_topic, const Ros2QosProfile& profile) {
   if (profile.depth < 1 || profile.depth > 10000)
     throw DdsError("QoS depth " + std::to_string(profile.depth) + " for " + ros_topic + " is outside [1, 10000]",
@@ -204,6 +218,50 @@ struct Ros2Wire<JointState> {
   }
   static JointState FromWire(const C& c) {
     return {ros2::FromWire(c.header), Copy(c.name), Copy(c.position), Copy(c.velocity), Copy(c.effort)};
+  }
+};
+
+template <>
+struct Ros2Wire<BatteryState> {
+  using C = sensor_msgs_msg_dds__BatteryState_;
+  static const dds_topic_descriptor_t* Descriptor() { return &sensor_msgs_msg_dds__BatteryState__desc; }
+  static void ToWire(const BatteryState& m, C* c, Scratch*) {
+    c->header = ros2::ToWire(m.header);
+    c->voltage = m.voltage;
+    c->temperature = m.temperature;
+    c->current = m.current;
+    c->charge = m.charge;
+    c->capacity = m.capacity;
+    c->design_capacity = m.design_capacity;
+    c->percentage = m.percentage;
+    c->power_supply_status = m.power_supply_status;
+    c->power_supply_health = m.power_supply_health;
+    c->power_supply_technology = m.power_supply_technology;
+    c->present = m.present;
+    c->cell_voltage = Borrow(m.cell_voltage);
+    c->cell_temperature = Borrow(m.cell_temperature);
+    c->location = Borrow(m.location);
+    c->serial_number = Borrow(m.serial_number);
+  }
+  static BatteryState FromWire(const C& c) {
+    BatteryState m;
+    m.header = ros2::FromWire(c.header);
+    m.voltage = c.voltage;
+    m.temperature = c.temperature;
+    m.current = c.current;
+    m.charge = c.charge;
+    m.capacity = c.capacity;
+    m.design_capacity = c.design_capacity;
+    m.percentage = c.percentage;
+    m.power_supply_status = c.power_supply_status;
+    m.power_supply_health = c.power_supply_health;
+    m.power_supply_technology = c.power_supply_technology;
+    m.present = c.present;
+    m.cell_voltage = Copy(c.cell_voltage);
+    m.cell_temperature = Copy(c.cell_temperature);
+    m.location = Copy(c.location);
+    m.serial_number = Copy(c.serial_number);
+    return m;
   }
 };
 
@@ -389,6 +447,11 @@ template Result<Float64MultiArray> DecodeSample<Float64MultiArray>(std::string_v
 template std::string EncodeSample<Float64MultiArray>(const Float64MultiArray&);
 template class Ros2Writer<Float64MultiArray>;
 template class Ros2Reader<Float64MultiArray>;
+template const char* DdsTypeName<BatteryState>();
+template Result<BatteryState> DecodeSample<BatteryState>(std::string_view);
+template std::string EncodeSample<BatteryState>(const BatteryState&);
+template class Ros2Writer<BatteryState>;
+template class Ros2Reader<BatteryState>;
 template const char* DdsTypeName<JointState>();
 template Result<JointState> DecodeSample<JointState>(std::string_view);
 template std::string EncodeSample<JointState>(const JointState&);

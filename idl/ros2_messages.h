@@ -83,6 +83,26 @@ struct JointState {
   std::vector<double> effort;
 };
 
+// sensor_msgs/msg/BatteryState: what a battery driver reports; NaN where it does not measure.
+struct BatteryState {
+  Header header;
+  float voltage = 0.0f;      // V
+  float temperature = 0.0f;  // degrees Celsius
+  float current = 0.0f;      // A, negative when discharging
+  float charge = 0.0f;       // Ah
+  float capacity = 0.0f;     // Ah
+  float design_capacity = 0.0f;
+  float percentage = 0.0f;   // 0-1
+  std::uint8_t power_supply_status = 0;  // POWER_SUPPLY_STATUS_* (2 = discharging)
+  std::uint8_t power_supply_health = 0;
+  std::uint8_t power_supply_technology = 0;
+  bool present = true;
+  std::vector<float> cell_voltage;
+  std::vector<float> cell_temperature;
+  std::string location;
+  std::string serial_number;
+};
+
 // --- geometry_msgs ---
 
 struct Point {  // geometry_msgs/msg/Point, metres

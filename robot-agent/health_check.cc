@@ -171,6 +171,12 @@ HealthReport EvaluateDrivers(const DriverObservation& seen, const RobotConfig& c
                           config.motors.joint_state_rate_hz, check.min_rate_fraction));
   out.push_back(StampCheck("motors.joint_state_stamps", seen.joint_ages_s,
                            seen.joint_samples - static_cast<long>(seen.joint_ages_s.size()), check.max_stamp_age_s));
+  if (seen.battery_configured) {
+    out.push_back(LinkCheck("battery.topic", seen.battery, seen.battery_messages, "publisher",
+                            "is the battery driver running, on this topic?"));
+    out.push_back(RateCheck("battery.rate", "readings with a voltage and a current", seen.battery_readings,
+                            seen.window_s, config.energy.rate_hz, check.min_rate_fraction));
+  }
   if (seen.mocap_replay) {
     out.push_back({"mocap.topic", true, "csv replay: no live motion capture to check"});
     return report;
@@ -196,10 +202,11 @@ HealthReport EvaluateDrivers(const DriverObservation& seen, const RobotConfig& c
   return report;
 }
 
-HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, const RobotConfig& config,
+HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* battery, const RobotConfig& config,
                           const std::atomic<bool>& stop) {
   DriverObservation seen;
   seen.mocap_replay = config.mocap.backend == MocapBackend::kCsv;
+  seen.battery_configured = battery != nullptr;
   const auto poll = [&](bool measuring) {
     const double now = WallNow();
     if (Result<std::vector<JointSample>> samples = motors->Poll(); samples.ok() && measuring) {
@@ -208,6 +215,9 @@ HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, const RobotConfi
         if (s.stamp_unix_s != 0.0) seen.joint_ages_s.push_back(now - s.stamp_unix_s);
       }
     }
+    if (battery != nullptr)
+      if (Result<std::vector<PowerSample>> readings = battery->Poll(); readings.ok() && measuring)
+        seen.battery_readings += static_cast<long>(readings->size());
     if (seen.mocap_replay) return;
     if (Result<std::vector<MocapSample>> frames = mocap->Poll(now); frames.ok() && measuring) {
       for (const MocapSample& f : *frames) {
@@ -220,7 +230,7 @@ HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, const RobotConfi
   };
   const auto started = [&] {
     return motors->CommandLink().matched != 0 && motors->FeedbackSeen().messages > 0 &&
-           (seen.mocap_replay || mocap->MessagesTaken() > 0);
+           (seen.mocap_replay || mocap->MessagesTaken() > 0) && (battery == nullptr || battery->MessagesTaken() > 0);
   };
   using Clock = std::chrono::steady_clock;
   const auto tick = std::chrono::milliseconds(2);
@@ -242,6 +252,10 @@ HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, const RobotConfi
   seen.commands = motors->CommandLink();
   seen.joint_states = motors->FeedbackLink();
   seen.joints_seen = motors->FeedbackSeen();
+  if (battery != nullptr) {
+    seen.battery = battery->Link();
+    seen.battery_messages = battery->MessagesTaken();
+  }
   if (!seen.mocap_replay) {
     seen.mocap = mocap->Link();
     seen.mocap_messages = mocap->MessagesTaken();

@@ -1,6 +1,7 @@
 // The drivers' health check (gaitopt-robot --check, and before the first trial): every configured topic is
 // matched and arriving at its expected rate with fresh stamps, the joint states name the configured joints,
-// and the DDS config's socket receive buffer fits under the kernel's net.core.rmem_max. Each check is
+// the battery (energy.backend ros2-battery) reports at its rate, and the DDS config's socket receive buffer
+// fits under the kernel's net.core.rmem_max. Each check is
 // reported by name; a robot agent whose check fails runs no trial.
 //
 //   HealthReport report = CheckDrivers(&motors, mocap.get(), config, program::StopRequested());
@@ -19,6 +20,7 @@
 #include "gait/status.h"
 #include "robot-agent/mocap_source.h"
 #include "robot-agent/motor_bus.h"
+#include "robot-agent/power_source.h"
 #include "robot-agent/robot_config.h"
 
 namespace gaitopt::robot {
@@ -50,6 +52,10 @@ struct DriverObservation {
   long mocap_tracked = 0;         // ... of which valid (the body tracked)
   std::vector<double> mocap_ages_s;
   bool mocap_replay = false;      // csv: nothing to check
+  bool battery_configured = false;  // energy.backend ros2-battery
+  LinkStatus battery;
+  long battery_messages = 0;      // over discovery and the window
+  long battery_readings = 0;      // readings with a finite voltage and current in the window
 };
 
 // The checks of an observation against the config's joints, expected rates and config.check.
@@ -57,7 +63,8 @@ HealthReport EvaluateDrivers(const DriverObservation& observed, const RobotConfi
 
 // Observes the back ends (config.check.discovery_s at most for the first messages, then window_s) and
 // evaluates. Stops early, with what it has, when stop is set.
-HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, const RobotConfig& config,
+// battery: the ros2-battery source, or null.
+HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* battery, const RobotConfig& config,
                           const std::atomic<bool>& stop);
 
 // The socket receive buffer a Cyclone DDS config asks for, in bytes (SocketReceiveBufferSize's min, or its

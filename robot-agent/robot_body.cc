@@ -25,9 +25,9 @@ double UnixNow() {
 // started (CLOCK_MONOTONIC); Unix time is unix0_ + t_s.
 class TrialRun {
  public:
-  TrialRun(const RobotConfig& config, MotorBus& motors, MocapSource& mocap, const TrialRequest& request,
-           const std::atomic<bool>& stop)
-      : config_(config), motors_(motors), mocap_(mocap), request_(request), stop_(stop),
+  TrialRun(const RobotConfig& config, MotorBus& motors, MocapSource& mocap, PowerSource* battery,
+           const TrialRequest& request, const std::atomic<bool>& stop)
+      : config_(config), motors_(motors), mocap_(mocap), battery_(battery), request_(request), stop_(stop),
         safety_(config.safety), loop_(config.control_rate_hz) {}
 
   TrialOutcome Execute();
@@ -50,6 +50,7 @@ class TrialRun {
   const RobotConfig& config_;
   MotorBus& motors_;
   MocapSource& mocap_;
+  PowerSource* battery_;  // null: no battery back end
   const TrialRequest& request_;
   const std::atomic<bool>& stop_;
   SafetyMonitor safety_;
@@ -66,6 +67,7 @@ class TrialRun {
   double energy_j_ = 0.0;
   bool have_effort_ = false;
   double last_effort_stamp_ = 0.0;
+  std::vector<PowerSample> power_;  // the battery's readings over the trial
   std::int64_t gait_feedback_ = 0;  // feedback polls during the gait ...
   std::int64_t late_feedback_ = 0;  // ... at which the newest joint state was older than trace.max_feedback_lag_s
   double worst_feedback_lag_s_ = 0.0;
@@ -114,6 +116,9 @@ void TrialRun::PollFeedback(double t_s, bool in_gait) {
     if (age_s > config_.trace.max_feedback_lag_s) ++late_feedback_;
     worst_feedback_lag_s_ = std::max(worst_feedback_lag_s_, age_s);
   }
+  if (battery_ != nullptr)
+    if (Result<std::vector<PowerSample>> readings = battery_->Poll(); readings.ok())
+      power_.insert(power_.end(), readings->begin(), readings->end());
   Result<std::vector<MocapSample>> frames = mocap_.Poll(unix0_ + t_s);
   if (!frames.ok()) return;
   for (const MocapSample& frame : *frames) {
@@ -223,6 +228,17 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
   }
   outcome.kind = OutcomeKind::kCompleted;
   outcome.trace = std::move(trace).value();
+  if (battery_ != nullptr) {
+    Result<double> drawn = BatteryEnergy(power_, gait_start_unix_s, gait_start_unix_s + request_.duration_s,
+                                         config_.energy.max_gap_s);
+    if (drawn.ok()) {
+      outcome.energy_j = *drawn;
+      outcome.energy_source = "battery";
+      return outcome;
+    }
+    spdlog::warn("trial {}: no battery energy ({}){}", request_.trial_id, drawn.message(),
+                 have_effort_ ? "; reporting the joints' mechanical energy" : "");
+  }
   if (have_effort_) {
     outcome.energy_j = energy_j_;
     outcome.energy_source = "joint-mechanical";
@@ -233,7 +249,7 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
 }  // namespace
 
 TrialOutcome RobotBody::RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) {
-  TrialRun run(config_, *motors_, *mocap_, request, stop);
+  TrialRun run(config_, *motors_, *mocap_, battery_, request, stop);
   TrialOutcome outcome = run.Execute();
   if (outcome.kind != OutcomeKind::kCompleted)
     spdlog::warn("trial {} {}: {}", request.trial_id, outcome.kind == OutcomeKind::kAborted ? "aborted" : "failed",

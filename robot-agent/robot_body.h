@@ -4,7 +4,8 @@
 // MocapSource. Every tick it checks the safety limits; a stop (or SIGINT through the stop flag) ramps
 // the legs from where they are to the nearest stand and reports the trial failed (safety) or aborted
 // (interrupted) with the reason. A completed trial's trace is built from the frames captured during the
-// gait (trace_builder.h), and its loop jitter (RMS wake-up lateness) goes with the result.
+// gait (trace_builder.h), and its loop jitter (RMS wake-up lateness), its energy with its source
+// (battery or joint-mechanical) and the share of its ticks with stale feedback go with the result.
 #pragma once
 
 #include <atomic>
@@ -12,21 +13,24 @@
 #include "agent/body.h"
 #include "robot-agent/mocap_source.h"
 #include "robot-agent/motor_bus.h"
+#include "robot-agent/power_source.h"
 #include "robot-agent/robot_config.h"
 
 namespace gaitopt::robot {
 
 class RobotBody : public agent::Body {
  public:
-  // motors and mocap must outlive the body.
-  RobotBody(const RobotConfig& config, MotorBus* motors, MocapSource* mocap)
-      : config_(config), motors_(motors), mocap_(mocap) {}
+  // motors, mocap and battery must outlive the body. battery null: the energy is the joints' mechanical
+  // energy; otherwise the battery's over the gait ("battery"), or mechanical when its readings fail.
+  RobotBody(const RobotConfig& config, MotorBus* motors, MocapSource* mocap, PowerSource* battery = nullptr)
+      : config_(config), motors_(motors), mocap_(mocap), battery_(battery) {}
   TrialOutcome RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) override;
 
  private:
   RobotConfig config_;
   MotorBus* motors_;
   MocapSource* mocap_;
+  PowerSource* battery_;
 };
 
 }  // namespace gaitopt::robot

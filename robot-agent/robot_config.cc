@@ -212,6 +212,10 @@ LegSpeedLimit LegSpeedLimitOf(const RobotConfig& config) {
 
 const char* MotorBackendName(MotorBackend) { return "ros2-control"; }
 
+const char* EnergyBackendName(EnergyBackend backend) {
+  return backend == EnergyBackend::kRos2Battery ? "ros2-battery" : "mechanical";
+}
+
 const char* MocapBackendName(MocapBackend backend) {
   switch (backend) {
     case MocapBackend::kRos2Pose: return "ros2-pose";
@@ -260,6 +264,19 @@ Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::st
     t.Number("max_gap_s", 0.0, 5.0, &config.trace.max_gap_s);
     t.Number("max_feedback_lag_s", 0.001, 5.0, &config.trace.max_feedback_lag_s);
     t.RejectUnknown();
+  }
+  if (const json* energy = f.Find("energy"); energy != nullptr) {
+    Fields e(*energy, "energy", &error);
+    std::string backend = EnergyBackendName(config.energy.backend);
+    e.Text("backend", &backend);
+    if (backend == "ros2-battery") config.energy.backend = EnergyBackend::kRos2Battery;
+    else if (backend != "mechanical") e.Fail("energy.backend must be \"mechanical\" or \"ros2-battery\", got \"" + backend + "\"");
+    e.Text("topic", &config.energy.topic);
+    e.Number("rate_hz", 0.1, 10000.0, &config.energy.rate_hz);
+    e.Number("max_gap_s", 0.001, 10.0, &config.energy.max_gap_s);
+    if (e.ok() && config.energy.backend == EnergyBackend::kRos2Battery && config.energy.topic.empty())
+      e.Fail("energy.topic must not be empty");
+    e.RejectUnknown();
   }
   if (const json* check = f.Find("check"); check != nullptr) {
     Fields c(*check, "check", &error);

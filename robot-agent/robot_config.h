@@ -95,6 +95,18 @@ struct TraceConfig {
   double max_feedback_lag_s = 0.02;
 };
 
+// Where a trial's energy comes from. mechanical: the joints' integral of sum |tau * omega| (needs effort and
+// velocity in the joint states). ros2-battery: sensor_msgs/BatteryState on `topic`, -voltage * current
+// integrated over the gait (falling back to mechanical, labelled so, when the readings do not cover it).
+enum class EnergyBackend { kMechanical, kRos2Battery };
+struct EnergyConfig {
+  EnergyBackend backend = EnergyBackend::kMechanical;
+  std::string topic = "battery_state";
+  double rate_hz = 50.0;    // what the battery driver publishes at (the health check's expectation)
+  double max_gap_s = 0.5;   // readings further apart than this in the gait fall back to mechanical
+};
+const char* EnergyBackendName(EnergyBackend backend);  // "mechanical", "ros2-battery"
+
 // The health check of the drivers before the first trial and on demand (health_check.h).
 struct CheckConfig {
   double discovery_s = 5.0;        // waiting for the drivers' topics to match and the first messages
@@ -117,6 +129,7 @@ struct RobotConfig {
   SafetyConfig safety;
   TraceConfig trace;
   CheckConfig check;
+  EnergyConfig energy;
 };
 
 // What the robot agent announces to the server: the slowest joint's max_velocity_rad_s and the margin.

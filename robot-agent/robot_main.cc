@@ -109,10 +109,12 @@ robot::CheckResult SocketBufferCheck(const robot::RobotConfig& config, const pro
 
 // The drivers' health check (health_check.h), with the socket buffer's first; logged, and printed to out.
 robot::HealthReport CheckHealth(const robot::RobotConfig& config, const robot::CheckResult& socket_buffer,
-                                robot::MotorBus* motors, robot::MocapSource* mocap, std::ostream& out) {
-  spdlog::info("checking the drivers: {}; {} (at most {} s for discovery, {} s measuring)", motors->Describe(),
-               mocap->Describe(), config.check.discovery_s, config.check.window_s);
-  robot::HealthReport report = robot::CheckDrivers(motors, mocap, config, program::StopRequested());
+                                robot::MotorBus* motors, robot::MocapSource* mocap, robot::PowerSource* battery,
+                                std::ostream& out) {
+  spdlog::info("checking the drivers: {}; {}{} (at most {} s for discovery, {} s measuring)", motors->Describe(),
+               mocap->Describe(), battery != nullptr ? "; " + battery->Describe() : "", config.check.discovery_s,
+               config.check.window_s);
+  robot::HealthReport report = robot::CheckDrivers(motors, mocap, battery, config, program::StopRequested());
   report.checks.insert(report.checks.begin(), socket_buffer);
   out << report.Format() << std::flush;
   return report;
@@ -139,9 +141,12 @@ int RunOnRobot(const RobotOptions& run, const robot::RobotConfig& config,
     std::unique_ptr<robot::MocapSource> mocap;
     if (recording) mocap = std::make_unique<robot::CsvReplaySource>(std::move(*recording), config.mocap.csv_path);
     else mocap = robot::MakeRos2MocapSource(*drivers, config.mocap);
-    spdlog::info("robot {}: {}; {}; control loop at {} Hz", config.name, motors.Describe(), mocap->Describe(),
-                 config.control_rate_hz);
-    robot::HealthReport health = CheckHealth(config, socket_buffer, &motors, mocap.get(), run.check ? std::cout : std::cerr);
+    std::unique_ptr<robot::PowerSource> battery;
+    if (config.energy.backend == robot::EnergyBackend::kRos2Battery)
+      battery = robot::MakeRos2PowerSource(*drivers, config.energy);
+    spdlog::info("robot {}: {}; {}; energy from {}; control loop at {} Hz", config.name, motors.Describe(),
+                 mocap->Describe(), battery ? battery->Describe() : "the joints (mechanical)", config.control_rate_hz);
+    robot::HealthReport health = CheckHealth(config, socket_buffer, &motors, mocap.get(), battery.get(), run.check ? std::cout : std::cerr);
     if (run.check) {
       std::cout << (health.ok() ? "the drivers are ready\n" : "failed: " + health.Failures() + "\n");
       return health.ok() ? 0 : 1;
@@ -151,7 +156,7 @@ int RunOnRobot(const RobotOptions& run, const robot::RobotConfig& config,
                 << "); no trial is run until it passes (gaitopt-robot --check re-runs it)\n";
       return 1;
     }
-    robot::RobotBody robot_body(config, &motors, mocap.get());
+    robot::RobotBody robot_body(config, &motors, mocap.get(), battery.get());
     robot::FdLineSource stdin_lines(STDIN_FILENO);
     robot::OperatorConsole console(&stdin_lines, &std::cerr);
     robot::OperatorBody operator_body(&robot_body, &console, &program::StopRequested());

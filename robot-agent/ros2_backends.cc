@@ -178,6 +178,43 @@ std::vector<MocapSample> FramesFrom(const ros2::RigidBodies& msg, const MocapCon
   return {occluded};
 }
 
+std::optional<PowerSample> PowerSampleFrom(const ros2::BatteryState& msg, std::int64_t source_timestamp_ns) {
+  if (!std::isfinite(msg.voltage) || !std::isfinite(msg.current)) return std::nullopt;
+  const std::int64_t stamp_ns = ros2::ToNanoseconds(msg.header.stamp);
+  return PowerSample{1e-9 * static_cast<double>(stamp_ns != 0 ? stamp_ns : source_timestamp_ns), msg.voltage,
+                     msg.current};
+}
+
+namespace {
+
+class Ros2PowerSource : public PowerSource {
+ public:
+  Ros2PowerSource(const wire::Participant& participant, const EnergyConfig& config)
+      : reader_(participant, config.topic, ros2::Ros2QosProfile{false, kFeedbackDepth}) {}
+  Result<std::vector<PowerSample>> Poll() override {
+    Result<std::vector<ros2::Timed<ros2::BatteryState>>> taken = reader_.TakeTimed(kFeedbackDepth);
+    if (!taken.ok()) return taken.status();
+    taken_ += static_cast<long>(taken->size());
+    std::vector<PowerSample> readings;
+    for (const auto& timed : *taken)
+      if (std::optional<PowerSample> reading = PowerSampleFrom(timed.msg, timed.source_timestamp_ns)) readings.push_back(*reading);
+    return readings;
+  }
+  std::string Describe() const override { return "ros2-battery: readings from " + reader_.dds_topic(); }
+  LinkStatus Link() const override { return {reader_.dds_topic(), reader_.MatchedWriters()}; }
+  long MessagesTaken() const override { return taken_; }
+
+ private:
+  ros2::Ros2Reader<ros2::BatteryState> reader_;
+  long taken_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<PowerSource> MakeRos2PowerSource(const wire::Participant& participant, const EnergyConfig& config) {
+  return std::make_unique<Ros2PowerSource>(participant, config);
+}
+
 std::unique_ptr<MocapSource> MakeRos2MocapSource(const wire::Participant& participant, const MocapConfig& config) {
   switch (config.backend) {
     case MocapBackend::kRos2Transform: return std::make_unique<Ros2MocapSource<ros2::TransformStamped>>(participant, config);

@@ -7,11 +7,13 @@
 //    on /tf (one frame pair), Odometry (a pose estimate), RigidBodies (MOCAP4ROS2, one body by name).
 //    Frames are stamped by the bridge (the DDS source time when the stamp is 0). The FramesFrom*
 //    functions turn one message into frames, without DDS.
+//  - the ros2-battery power source: sensor_msgs/BatteryState readings (voltage, current) of the battery.
 // Constructors throw wire::DdsError when DDS refuses an entity; afterwards errors are values.
 #pragma once
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,6 +21,7 @@
 #include "idl/ros2_messages.h"
 #include "robot-agent/mocap_source.h"
 #include "robot-agent/motor_bus.h"
+#include "robot-agent/power_source.h"
 #include "robot-agent/robot_config.h"
 
 namespace gaitopt::robot {
@@ -56,6 +59,14 @@ std::vector<MocapSample> FramesFrom(const wire::ros2::Odometry& msg, const Mocap
                                     std::int64_t source_timestamp_ns);
 std::vector<MocapSample> FramesFrom(const wire::ros2::RigidBodies& msg, const MocapConfig& config,
                                     std::int64_t source_timestamp_ns);
+
+// A battery reading from a BatteryState (stamped by its header, else the DDS source time); nullopt when its
+// voltage or current is not finite (unmeasured).
+std::optional<PowerSample> PowerSampleFrom(const wire::ros2::BatteryState& msg, std::int64_t source_timestamp_ns);
+
+// The ros2-battery power source: sensor_msgs/BatteryState on config.topic. Throws wire::DdsError when DDS
+// refuses the reader.
+std::unique_ptr<PowerSource> MakeRos2PowerSource(const wire::Participant& participant, const EnergyConfig& config);
 
 // The ROS 2 motion-capture source of config.backend (any but csv). Throws wire::DdsError when DDS
 // refuses the reader.

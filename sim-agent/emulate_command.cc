@@ -67,6 +67,11 @@ void AddOptions(CLI::App* sub, EmulateConfig* config) {
       ->capture_default_str();
   sub->add_option("--pose-frame-id", o.pose_frame_id, "frame_id of the published poses (the parent frame)")
       ->capture_default_str();
+  sub->add_option("--battery-topic", o.battery_topic,
+                  "sensor_msgs/BatteryState topic of the battery feeding the motors (\"\" = none)")
+      ->capture_default_str();
+  sub->add_option("--battery-rate-hz", o.battery_rate_hz, "BatteryState publication rate")
+      ->check(CLI::Range(1.0, 1000.0))->capture_default_str();
   sub->add_option("--joint-state-rate-hz", o.joint_state_rate_hz, "JointState publication rate")
       ->check(CLI::Range(1.0, 2000.0))->capture_default_str();
   sub->add_option("--pose-rate-hz", o.pose_rate_hz, "PoseStamped publication rate")

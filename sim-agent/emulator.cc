@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <random>
 #include <set>
@@ -79,6 +80,11 @@ Status EmulatorOptions::Validate() const {
       return s;
   }
   if (Status s = CheckRange(joint_state_rate_hz, 1.0, 2000.0, "joint_state_rate_hz"); !s.ok()) return s;
+  if (!battery_topic.empty())
+    if (Status s = CheckTopic(battery_topic, "battery_topic"); !s.ok()) return s;
+  if (Status s = CheckRange(battery_rate_hz, 1.0, 1000.0, "battery_rate_hz"); !s.ok()) return s;
+  if (Status s = CheckRange(battery_voltage_v, 1.0, 100.0, "battery_voltage_v"); !s.ok()) return s;
+  if (Status s = CheckRange(battery_resistance_ohm, 0.0, 1.0, "battery_resistance_ohm"); !s.ok()) return s;
   if (Status s = CheckRange(pose_rate_hz, 1.0, 1000.0, "pose_rate_hz"); !s.ok()) return s;
   if (Status s = CheckRange(loop_rate_hz, 50.0, 10000.0, "loop_rate_hz"); !s.ok()) return s;
   if (duration_s != 0.0) {
@@ -117,6 +123,8 @@ struct Emulator::Io {
       : commands(participant, options.controller + "/commands"),
         joint_states(participant, options.joint_state_topic),
         rng(options.seed) {
+    if (!options.battery_topic.empty())
+      battery = std::make_unique<ros2::Ros2Writer<ros2::BatteryState>>(participant, options.battery_topic);
     const std::string& topic = options.pose_topic;
     switch (options.mocap_message) {
       case MocapMessage::kPose: poses = std::make_unique<ros2::Ros2Writer<ros2::PoseStamped>>(participant, topic); break;
@@ -149,6 +157,9 @@ struct Emulator::Io {
   std::unique_ptr<ros2::Ros2Writer<ros2::TFMessage>> tf;
   std::unique_ptr<ros2::Ros2Writer<ros2::Odometry>> odometry;
   std::unique_ptr<ros2::Ros2Writer<ros2::RigidBodies>> rigid_bodies;
+  std::unique_ptr<ros2::Ros2Writer<ros2::BatteryState>> battery;  // null without a battery topic
+  double battery_energy_j = 0.0;  // the model's motor energy at the last battery publication ...
+  double battery_at_s = -1.0;     // ... and its model time (-1: none yet)
   std::ofstream record;
   std::mt19937_64 rng;
   std::normal_distribution<double> noise{0.0, 1.0};
@@ -226,7 +237,7 @@ Result<std::unique_ptr<Emulator>> Emulator::Create(const ModelParams& params, co
   if (!options.record_path.empty()) {
     io.record.open(options.record_path, std::ios::out | std::ios::trunc);
     if (!io.record) return Status::InvalidArgument("cannot open the record file " + options.record_path);
-    io.record << "t_s,x_m,z_m,pitch_rad\n";
+    io.record << "t_s,x_m,z_m,pitch_rad,energy_j\n";
   }
   return emulator;
 }
@@ -276,6 +287,33 @@ void Emulator::TakeCommands(double now_s, EmulatorStats* stats) {
   if (changed) model_.SetJointTargets(target_rad_, target_velocity_radps_);
 }
 
+void Emulator::PublishBattery(const ros2::Time& stamp, EmulatorStats* stats) {
+  Io& io = *io_;
+  const double now_s = model_.time_s();
+  const double energy_j = model_.motor_energy_j();
+  const double dt = now_s - io.battery_at_s;
+  // The mean power since the last publication; the model books no energy while it settles (0 then).
+  const double power_w = io.battery_at_s >= 0.0 && dt > 0.0 ? std::max(0.0, (energy_j - io.battery_energy_j) / dt) : 0.0;
+  io.battery_energy_j = energy_j;
+  io.battery_at_s = now_s;
+  const double v0 = options_.battery_voltage_v, r = options_.battery_resistance_ohm;
+  // A demand beyond what the pack can deliver (4 R P > V0^2) is clipped to its maximum power.
+  const double volts = 0.5 * (v0 + std::sqrt(std::max(0.0, v0 * v0 - 4.0 * r * power_w)));
+  ros2::BatteryState msg;
+  msg.header.stamp = stamp;
+  msg.header.frame_id = "battery";
+  msg.voltage = static_cast<float>(volts);
+  msg.current = static_cast<float>(-power_w / volts);
+  msg.temperature = std::numeric_limits<float>::quiet_NaN();
+  msg.charge = msg.capacity = msg.design_capacity = msg.percentage = std::numeric_limits<float>::quiet_NaN();
+  msg.power_supply_status = 2;      // POWER_SUPPLY_STATUS_DISCHARGING
+  msg.power_supply_health = 1;      // POWER_SUPPLY_HEALTH_GOOD
+  msg.power_supply_technology = 3;  // POWER_SUPPLY_TECHNOLOGY_LIPO
+  msg.present = true;
+  if (Status s = io.battery->Write(msg); !s.ok() && stats->write_failures++ % 1000 == 0)
+    spdlog::warn("emulator: {}", s.message());
+}
+
 void Emulator::PublishJointState(const ros2::Time& stamp, EmulatorStats* stats) {
   ros2::JointState& msg = io_->joint_state;
   msg.header.stamp = stamp;
@@ -318,8 +356,8 @@ Status Emulator::PublishPose(const ros2::Time& stamp, EmulatorStats* stats) {
   if (io.record.is_open()) {
     char line[128];
     // The stamp printed exactly (sec.nanosec): a double of Unix seconds would lose the last digits.
-    std::snprintf(line, sizeof line, "%d.%09u,%.6f,%.6f,%.6f\n", static_cast<int>(stamp.sec),
-                  static_cast<unsigned>(stamp.nanosec), x_m, z_m, pitch_rad);
+    std::snprintf(line, sizeof line, "%d.%09u,%.6f,%.6f,%.6f,%.6f\n", static_cast<int>(stamp.sec),
+                  static_cast<unsigned>(stamp.nanosec), x_m, z_m, pitch_rad, model_.motor_energy_j());
     io.record << line;
     if (!io.record) return Status::InvalidArgument("writing the record file " + options_.record_path + " failed");
   }
@@ -332,8 +370,9 @@ struct Emulator::RunClock {
       : loop{1.0 / options.loop_rate_hz},
         joint_states{1.0 / options.joint_state_rate_hz},
         poses{1.0 / options.pose_rate_hz},
+        battery{1.0 / options.battery_rate_hz},
         model_start_s(model_start) {}
-  Schedule loop, joint_states, poses;
+  Schedule loop, joint_states, poses, battery;
   double model_start_s;
   SteadyClock::time_point wall_start = SteadyClock::now();
   std::chrono::system_clock::time_point system_start = std::chrono::system_clock::now();
@@ -358,6 +397,8 @@ Status Emulator::ServePublications(double now_s, RunClock* clock, EmulatorStats*
   for (;;) {
     Schedule* due = serve(clock->joint_states) ? &clock->joint_states : nullptr;
     if (serve(clock->poses) && (due == nullptr || clock->poses.next_s() < due->next_s())) due = &clock->poses;
+    if (io_->battery && serve(clock->battery) && (due == nullptr || clock->battery.next_s() < due->next_s()))
+      due = &clock->battery;
     if (due == nullptr) return Status::Ok();
     const double at_s = due->next_s();
     clock->lateness_sum_s += now_s - at_s;
@@ -369,6 +410,8 @@ Status Emulator::ServePublications(double now_s, RunClock* clock, EmulatorStats*
                                   ToNanoseconds(model_.time_s() - clock->model_start_s)));
     if (due == &clock->joint_states) {
       PublishJointState(stamp, stats);
+    } else if (due == &clock->battery) {
+      PublishBattery(stamp, stats);
     } else if (Status s = PublishPose(stamp, stats); !s.ok()) {
       return s;
     }

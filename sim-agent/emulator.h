@@ -6,6 +6,7 @@
 //                                                            as a ros2_control forward position controller
 //   OUT  joint_states            sensor_msgs/JointState      name, position, velocity, effort of the 4 joints
 //   OUT  vrpn_mocap/qrhex/pose   geometry_msgs/PoseStamped   the body pose motion capture would report
+//   OUT  battery_state           sensor_msgs/BatteryState    the battery feeding the motors (model's power)
 //
 // (all names configurable; on DDS they are "rt/" + the name, see idl/ros2_messages.h). The body pose goes
 // out as the bridge of the lab's motion-capture system sends it (mocap_message): PoseStamped (vrpn_mocap);
@@ -80,6 +81,13 @@ struct EmulatorOptions {
   std::string child_frame_id = "qrhex";   // transform, tf, odometry
   std::string rigid_body_name = "qrhex";  // rigid-bodies
   double joint_state_rate_hz = 200.0;  // [1, 2000]
+  // The battery: the motors' electrical power P of the model (mean over each period) drawn from a pack of
+  // open-circuit voltage battery_voltage_v behind battery_resistance_ohm: V = (V0 + sqrt(V0^2 - 4 R P)) / 2,
+  // current -P / V (negative: discharging). Integrating -V * I over time gives the model's energy.
+  std::string battery_topic = "battery_state";  // "" = no battery
+  double battery_rate_hz = 50.0;                // [1, 1000]
+  double battery_voltage_v = 16.8;              // [1, 100], a charged 4S LiPo
+  double battery_resistance_ohm = 0.05;         // [0, 1]
   double pose_rate_hz = 100.0;         // [1, 1000]
   double loop_rate_hz = 1000.0;        // commands taken and physics brought to wall-clock time, [50, 10000]
   double duration_s = 0.0;             // 0 = until the stop flag; else (0, 1e6]
@@ -153,6 +161,7 @@ class Emulator {
   // Warns, at most every few seconds, of deadlines skipped since the last warning.
   void WarnWhenBehind(double now_s, const EmulatorStats& stats, RunClock* clock) const;
   void PublishJointState(const wire::ros2::Time& stamp, EmulatorStats* stats);
+  void PublishBattery(const wire::ros2::Time& stamp, EmulatorStats* stats);
   Status PublishPose(const wire::ros2::Time& stamp, EmulatorStats* stats);
 
   EmulatorOptions options_;

@@ -34,6 +34,9 @@ class Cdr:
         self.body += struct.pack("<" + fmt, value)
 
     def int8(self, v): self.put("b", v)
+    def uint8(self, v): self.put("B", v)
+    def boolean(self, v): self.put("?", v)
+    def float32(self, v): self.put("f", v)
     def int32(self, v): self.put("i", v)
     def uint32(self, v): self.put("I", v)
     def double(self, v): self.put("d", v)
@@ -133,6 +136,27 @@ def rigid_bodies_sample():
     return c.sample()
 
 
+def battery_state_sample():
+    # sensor_msgs/BatteryState: Header header, float32 voltage, temperature, current, charge, capacity,
+    # design_capacity, percentage, uint8 power_supply_status, power_supply_health, power_supply_technology,
+    # bool present, float32[] cell_voltage, float32[] cell_temperature, string location, serial_number.
+    c = Cdr()
+    header(c, 1797480003, 125000000, "battery")
+    for value in (16.25, float("nan"), -3.5, 4.75, 5.0, 5.2, 0.875):
+        c.float32(value)
+    c.uint8(2)  # POWER_SUPPLY_STATUS_DISCHARGING
+    c.uint8(1)  # POWER_SUPPLY_HEALTH_GOOD
+    c.uint8(3)  # POWER_SUPPLY_TECHNOLOGY_LIPO
+    c.boolean(True)
+    c.uint32(4)
+    for value in (4.0625, 4.0625, 4.0625, 4.0625):
+        c.float32(value)
+    c.uint32(0)
+    c.string("body")
+    c.string("QRHEX-4S-0042")
+    return c.sample()
+
+
 def main():
     golden = {
         "source": "tests/golden/make_ros2_cdr_golden.py",
@@ -140,6 +164,7 @@ def main():
         "tf_message": tf_message_sample(),
         "odometry": odometry_sample(),
         "rigid_bodies": rigid_bodies_sample(),
+        "battery_state": battery_state_sample(),
     }
     text = json.dumps(golden, indent=1) + "\n"
     if "--check" in sys.argv[1:]:

@@ -8,7 +8,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <fstream>
+#include <limits>
 #include <string>
 
 namespace gaitopt::wire {
@@ -201,6 +203,40 @@ TEST(CdrSample, Ros2RigidBodiesHasRosWireBytes) {
   EXPECT_EQ(got->rigidbodies[1].markers[1].id_type, 1);
   EXPECT_EQ(got->rigidbodies[1].markers[1].marker_index, 7);
   EXPECT_EQ(got->rigidbodies[1].pose.position.z, 0.1444);
+}
+
+TEST(CdrSample, Ros2BatteryStateHasRosWireBytes) {
+  ros2::BatteryState sent;
+  sent.header = {{1797480003, 125000000}, "battery"};
+  sent.voltage = 16.25f;
+  sent.temperature = std::numeric_limits<float>::quiet_NaN();  // unmeasured
+  sent.current = -3.5f;
+  sent.charge = 4.75f;
+  sent.capacity = 5.0f;
+  sent.design_capacity = 5.2f;
+  sent.percentage = 0.875f;
+  sent.power_supply_status = 2;
+  sent.power_supply_health = 1;
+  sent.power_supply_technology = 3;
+  sent.present = true;
+  sent.cell_voltage = {4.0625f, 4.0625f, 4.0625f, 4.0625f};
+  sent.location = "body";
+  sent.serial_number = "QRHEX-4S-0042";
+  const std::string golden = GoldenSample("battery_state");
+  ASSERT_FALSE(golden.empty());
+  EXPECT_EQ(ros2::EncodeSample(sent), golden);
+  Result<ros2::BatteryState> got = ros2::DecodeSample<ros2::BatteryState>(golden);
+  ASSERT_TRUE(got.ok()) << got.message();
+  EXPECT_EQ(got->voltage, 16.25f);
+  EXPECT_TRUE(std::isnan(got->temperature));
+  EXPECT_EQ(got->current, -3.5f);
+  EXPECT_EQ(got->design_capacity, 5.2f);
+  EXPECT_EQ(got->power_supply_technology, 3);
+  EXPECT_TRUE(got->present);
+  EXPECT_EQ(got->cell_voltage, (std::vector<float>{4.0625f, 4.0625f, 4.0625f, 4.0625f}));
+  EXPECT_TRUE(got->cell_temperature.empty());
+  EXPECT_EQ(got->serial_number, "QRHEX-4S-0042");
+  EXPECT_STREQ(ros2::DdsTypeName<ros2::BatteryState>(), "sensor_msgs::msg::dds_::BatteryState_");
 }
 
 TEST(CdrSample, Ros2MessagesCarryRosTypeNames) {

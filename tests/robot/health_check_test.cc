@@ -139,6 +139,27 @@ TEST(HealthCheck, BodyMissingFromTheMessagesOrUntrackedFails) {
   EXPECT_NE(Find(EvaluateDrivers(seen, config), "mocap.body").detail.find("not tracked"), std::string::npos);
 }
 
+TEST(HealthCheck, AConfiguredBatteryMustPublishReadingsAtItsRate) {
+  RobotConfig config = Config();
+  config.energy.backend = EnergyBackend::kRos2Battery;
+  config.energy.rate_hz = 50.0;
+  DriverObservation seen = Healthy();
+  seen.battery_configured = true;
+  seen.battery = {"rt/battery_state", 1};
+  seen.battery_messages = 60;
+  seen.battery_readings = 50;
+  HealthReport report = EvaluateDrivers(seen, config);
+  EXPECT_TRUE(report.ok()) << report.Format();
+  EXPECT_EQ(report.checks.size(), 11u);
+  seen.battery_readings = 0;  // NaN voltage or current only
+  EXPECT_EQ(EvaluateDrivers(seen, config).Failures(), "battery.rate");
+  seen.battery = {"rt/battery_state", 0};
+  seen.battery_messages = 0;
+  report = EvaluateDrivers(seen, config);
+  EXPECT_EQ(report.Failures(), "battery.topic, battery.rate");
+  EXPECT_NE(Find(report, "battery.topic").detail.find("rt/battery_state: no publisher matched"), std::string::npos);
+}
+
 TEST(HealthCheck, CsvReplayHasNoLiveMocapToCheck) {
   RobotConfig config = Config();
   config.mocap.backend = MocapBackend::kCsv;

@@ -59,6 +59,23 @@ TEST(RobotConfig, HealthCheckSettingsAndExpectedRates) {
   EXPECT_NE(ErrorOf(With(R"("mocap": {"rate_hz": 0})")).find("mocap.rate_hz must be in [1, 10000]"), std::string::npos);
 }
 
+TEST(RobotConfig, EnergyIsMechanicalUnlessABatteryTopicIsConfigured) {
+  Result<RobotConfig> config = ParseRobotConfig(kMinimal);
+  ASSERT_TRUE(config.ok());
+  EXPECT_EQ(config->energy.backend, EnergyBackend::kMechanical);
+  config = ParseRobotConfig(With(R"("energy": {"backend": "ros2-battery", "topic": "power/battery", "rate_hz": 20})"));
+  ASSERT_TRUE(config.ok()) << config.message();
+  EXPECT_EQ(config->energy.backend, EnergyBackend::kRos2Battery);
+  EXPECT_EQ(config->energy.topic, "power/battery");
+  EXPECT_EQ(config->energy.rate_hz, 20.0);
+  EXPECT_NE(ErrorOf(With(R"("energy": {"backend": "coulomb"})")).find("energy.backend must be \"mechanical\" or "
+                                                                         "\"ros2-battery\", got \"coulomb\""),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(With(R"("energy": {"backend": "ros2-battery", "topic": ""})")).find("energy.topic must not be empty"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(With(R"("energy": {"topik": "x"})")).find("unknown field energy.topik"), std::string::npos);
+}
+
 TEST(RobotConfig, MinimalConfigTakesDefaultsAndDirections) {
   Result<RobotConfig> config = ParseRobotConfig(kMinimal);
   ASSERT_TRUE(config.ok()) << config.message();

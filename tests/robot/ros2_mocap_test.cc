@@ -178,5 +178,20 @@ TEST(Ros2MocapFrames, AnOrientationThatIsNotFiniteIsOccluded) {
   EXPECT_FALSE(frames[0].valid);
 }
 
+TEST(Ros2Battery, ReadingsCarryTheStampVoltageAndCurrentAndUnmeasuredOnesAreDropped) {
+  wire::ros2::BatteryState msg;
+  msg.header.stamp = {1797480003, 500000000};
+  msg.voltage = 16.25f;
+  msg.current = -3.5f;
+  std::optional<PowerSample> reading = PowerSampleFrom(msg, 7);
+  ASSERT_TRUE(reading.has_value());
+  EXPECT_DOUBLE_EQ(reading->stamp_unix_s, 1797480003.5);
+  EXPECT_DOUBLE_EQ(reading->drawn_w(), 16.25 * 3.5);
+  msg.header.stamp = {0, 0};
+  EXPECT_DOUBLE_EQ(PowerSampleFrom(msg, 2'500'000'000)->stamp_unix_s, 2.5);  // the DDS source time
+  msg.current = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_FALSE(PowerSampleFrom(msg, 7).has_value());
+}
+
 }  // namespace
 }  // namespace gaitopt::robot

@@ -495,7 +495,7 @@ TEST(Emulator, RecordsTheNoiseFreeGroundTruthOfEveryPublishedPose) {
   std::ifstream file(options.record_path);
   std::string line;
   ASSERT_TRUE(std::getline(file, line));
-  EXPECT_EQ(line, "t_s,x_m,z_m,pitch_rad");
+  EXPECT_EQ(line, "t_s,x_m,z_m,pitch_rad,energy_j");
   std::map<long long, double> z_by_stamp_us;
   while (std::getline(file, line)) {
     std::istringstream row(line);
