@@ -20,8 +20,11 @@ def main(cluster):
     # 30 s at 100 Hz (96 KB a result), simulated in 2 s; a lease of 30 + 20 s outlasts the stall.
     cluster.create_study(study_file("stalled", budget=2, duration_s=30.0, grace_s=20.0))
     agent = cluster.start_sim("stalled", "sim-1", pace=15.0, extra=("--resend-interval", str(RESEND_S)))
+    # Issued in the database is not yet sent (the assignment goes out after the commit): the agent has it
+    # once it logs the gait it runs. Stopping the server in between would hold back the assignment itself.
     cluster.wait_for(lambda: cluster.query("SELECT COUNT(*) FROM trials WHERE state = 'issued'")[0][0] == 1, 60,
                      "a trial to be issued")
+    cluster.wait_for(lambda: "trial 1: duty" in cluster.log("sim-1"), 60, "the agent to receive its trial")
     cluster.server.send_signal(signal.SIGSTOP)
     try:
         before = sends(cluster)
