@@ -51,7 +51,23 @@ gp::MaternHyper ModeOf(const gp::HyperPrior& prior) {
   return mode;
 }
 
+// The affine prior's rho given the trust p in the prior (UclOptimizer::PriorTrust): the moments of the
+// mixture of the prior's model, rho ~ N(1, kUclRhoSd^2), with weight p and of a model without it (rho = 0):
+// mean p, variance p kUclRhoSd^2 + p (1 - p).
+double RhoMean(double trust) { return trust; }
+double RhoSd(double trust) { return std::sqrt(trust * kUclRhoSd * kUclRhoSd + trust * (1.0 - trust)); }
+
+// The prior mean over the grid and the basis [rho_sd m_sim, b_sd] of the robot's GP at that trust.
+std::pair<Eigen::VectorXd, Eigen::MatrixXd> PriorTerms(const Eigen::VectorXd& sim_mean, const Eigen::MatrixXd& basis,
+                                                       double trust) {
+  if (basis.cols() == 0 || trust == 1.0) return {sim_mean, basis};
+  Eigen::MatrixXd scaled = basis;
+  scaled.col(0) = RhoSd(trust) * sim_mean;
+  return {RhoMean(trust) * sim_mean, std::move(scaled)};
+}
+
 constexpr std::uint64_t kPriorFitSeed = 0x7072696f72ULL;
+constexpr std::uint64_t kTrustFitSeed = 0x7472757374ULL;
 
 }  // namespace
 
@@ -138,7 +154,8 @@ Status UclOptimizer::BuildPrior(const PriorData& prior) {
 bool UclOptimizer::Affine() const { return prior_hyper_.has_value() && config_.ucl.prior_model == "affine"; }
 
 Status UclOptimizer::RebuildPosterior() {
-  Result<gp::GridPosterior> fresh = gp::GridPosterior::Create(rows_, hyper_, sim_mean_, basis_);
+  auto [mean, basis] = PriorTerms(sim_mean_, basis_, prior_trust_);
+  Result<gp::GridPosterior> fresh = gp::GridPosterior::Create(rows_, hyper_, std::move(mean), std::move(basis));
   if (!fresh.ok()) return fresh.status();
   fresh->Reserve(config_.budget + 8);
   const std::vector<gp::Observation> batch = StandardisedObservations();
@@ -164,7 +181,8 @@ Eigen::VectorXd UclOptimizer::StddevGivenPending() const {
 }
 
 double UclOptimizer::Quantile(int t) const {
-  return config_.ucl.exploration * UclHorizonWeight(t, config_.ucl.horizon) * UclQuantile(t);
+  const double weight = prior_trust_ * UclHorizonWeight(t, config_.ucl.horizon) + (1.0 - prior_trust_);
+  return config_.ucl.exploration * weight * UclQuantile(t);
 }
 
 Eigen::VectorXd UclOptimizer::Index(int t) const {
@@ -283,12 +301,15 @@ struct UclOptimizer::ModelInputs {
   gp::MaternHyper start;                        // the current kernel: the refit's first start
   double noise_floor = kUclNoiseFloor;
   bool refit = false;
+  double prior_trust = 1.0;                     // the current one: kept when none can be computed
 };
 
 struct UclOptimizer::Model : ModelUpdate {
   double reward_mean = 0.0, reward_sd = 1.0, noise_floor = kUclNoiseFloor;
   gp::MaternHyper hyper;
   bool refitted = false;
+  double prior_trust = 1.0;
+  std::optional<gp::MaternHyper> without_prior;
   std::optional<gp::GridPosterior> posterior;  // nullopt when it could not be built
   // The catch-up done with it (CatchUp): conditioned on the observations before `caught_up`, after caching
   // the covariance columns of `columns`; caught_up = 0 when none was done.
@@ -377,7 +398,7 @@ UclOptimizer::ModelInputs UclOptimizer::InputsFor(int version) const {
   ModelInputs inputs{config_, grid_, rows_, sim_mean_, basis_, prior_.has_value(), Affine(), prior_hyper_,
                      prior_ ? prior_->reward_mean : 0.0, prior_ ? prior_->reward_sd : 1.0,
                      {rewards_.begin(), rewards_.begin() + version}, hyper_, noise_floor_,
-                     RefitDue(background_ ? model_version_ : version - 1, version)};
+                     RefitDue(background_ ? model_version_ : version - 1, version), prior_trust_};
   return inputs;
 }
 
@@ -430,9 +451,17 @@ std::unique_ptr<UclOptimizer::Model> UclOptimizer::ComputeModel(const ModelInput
       model->refitted = true;
     }
   }
+  model->prior_trust = in.prior_trust;
+  if (in.affine && in.config.ucl.prior_trust == "evidence" && n >= UclMinimumFitObservations(in.grid.dims()))
+    if (std::optional<Trust> trust = PriorTrust(in, observations, model->hyper)) {
+      model->prior_trust = trust->probability;
+      model->without_prior = std::move(trust->without_prior);
+    }
   // The posterior under the (new) kernel; a refit whose kernel cannot carry the data falls back to the old one.
   for (int attempt = 0; attempt < 2 && !model->posterior; ++attempt) {
-    Result<gp::GridPosterior> fresh = gp::GridPosterior::Create(in.rows, model->hyper, in.sim_mean, in.basis);
+    auto [mean, basis] = PriorTerms(in.sim_mean, in.basis, model->prior_trust);
+    const gp::MaternHyper& kernel = model->prior_trust < 0.5 && model->without_prior ? *model->without_prior : model->hyper;
+    Result<gp::GridPosterior> fresh = gp::GridPosterior::Create(in.rows, kernel, std::move(mean), std::move(basis));
     if (fresh.ok()) {
       fresh->Reserve(in.config.budget + 8);
       if (observations.empty() || fresh->ObserveBatch(observations).ok()) model->posterior = std::move(fresh).value();
@@ -447,6 +476,43 @@ std::unique_ptr<UclOptimizer::Model> UclOptimizer::ComputeModel(const ModelInput
   return model;
 }
 
+std::optional<UclOptimizer::Trust> UclOptimizer::PriorTrust(const ModelInputs& in, const std::vector<gp::Observation>& observations,
+                                               const gp::MaternHyper& hyper) {
+  const auto n = static_cast<Eigen::Index>(observations.size());
+  Eigen::MatrixXd x(n, in.grid.dims());
+  Eigen::VectorXd y(n), residual(n);
+  std::vector<int> arms;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const gp::Observation& observation = observations[static_cast<std::size_t>(i)];
+    x.row(i) = in.rows.row(observation.arm);
+    y(i) = observation.y;
+    residual(i) = observation.y - in.sim_mean(observation.arm);
+    arms.push_back(observation.arm);
+  }
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(n);
+  // The prior's model, under the kernel just fitted (for affine, with its map integrated out).
+  const Eigen::MatrixXd basis = in.basis.cols() > 0 ? Eigen::MatrixXd(in.basis(arms, Eigen::all)) : Eigen::MatrixXd();
+  Result<gp::LogLikelihood> with_prior =
+      gp::LogMarginalLikelihood(x, residual, ones, hyper, false, basis.cols() > 0 ? &basis : nullptr);
+  if (!with_prior.ok()) return std::nullopt;
+  // The same data without the prior: a GP of its own (fitted as a study without a prior is) plus an unknown
+  // offset with b's prior, so that the two differ only in what the simulation says.
+  gp::FitOptions options;
+  options.bounds = UclBounds(in.grid, in.noise_floor);
+  options.prior = gp::HyperPrior::LowDimensional(in.grid.dims());
+  options.basis = Eigen::MatrixXd::Constant(n, 1, kUclOffsetSd);
+  options.starts_at = {ModeOf(*options.prior)};
+  options.random_starts = in.config.ucl.fit_starts - 1;
+  options.seed = in.config.seed + static_cast<std::uint64_t>(n) + kTrustFitSeed;
+  Result<gp::MaternHyper> fitted = gp::FitHyperparameters(x, y, ones, options);
+  if (!fitted.ok()) return std::nullopt;
+  Result<gp::LogLikelihood> without = gp::LogMarginalLikelihood(x, y, ones, *fitted, false, &options.basis);
+  if (!without.ok()) return std::nullopt;
+  // Equal prior odds: P(prior model | data) = 1 / (1 + exp(log p(y | none) - log p(y | prior))).
+  const double log_odds = std::clamp(without->value - with_prior->value, -700.0, 700.0);
+  return Trust{1.0 / (1.0 + std::exp(log_odds)), *fitted};
+}
+
 void UclOptimizer::Install(int version, Model& model) {
   model_version_ = version;
   job_out_ = false;
@@ -455,6 +521,7 @@ void UclOptimizer::Install(int version, Model& model) {
   reward_mean_ = model.reward_mean;
   reward_sd_ = model.reward_sd;
   hyper_ = model.hyper;
+  prior_trust_ = model.prior_trust;
   if (model.refitted) {
     ++fits_;
     hyper_source_ = "refit after " + std::to_string(version) + " observations";
@@ -518,9 +585,9 @@ std::optional<UclOptimizer::AffineMap> UclOptimizer::Map() const {
   if (!Affine()) return std::nullopt;
   const gp::GridPosterior::Coefficients coefficients = posterior_->BasisPosterior();
   AffineMap map;
-  map.rho = 1.0 + kUclRhoSd * coefficients.mean(0);
+  map.rho = RhoMean(prior_trust_) + RhoSd(prior_trust_) * coefficients.mean(0);
   map.b = kUclOffsetSd * coefficients.mean(1);
-  const Eigen::Matrix2d scale = Eigen::Vector2d(kUclRhoSd, kUclOffsetSd).asDiagonal();
+  const Eigen::Matrix2d scale = Eigen::Vector2d(RhoSd(prior_trust_), kUclOffsetSd).asDiagonal();
   map.covariance = scale * coefficients.covariance * scale;
   return map;
 }
@@ -590,7 +657,7 @@ json UclOptimizer::KernelJson(const gp::MaternHyper& hyper) const {
 }
 
 std::string UclOptimizer::HyperparametersJson() const {
-  json document = KernelJson(hyper_);
+  json document = KernelJson(posterior_->hyper());
   json prior = nullptr;
   if (prior_) {
     prior = KernelJson(*prior_hyper_);
@@ -606,7 +673,8 @@ std::string UclOptimizer::HyperparametersJson() const {
            {"b", affine->b},
            {"covariance", {{affine->covariance(0, 0), affine->covariance(0, 1)},
                            {affine->covariance(1, 0), affine->covariance(1, 1)}}},
-           {"prior_sd", {kUclRhoSd, kUclOffsetSd}},
+           {"prior_mean", {RhoMean(prior_trust_), 0.0}},
+           {"prior_sd", {RhoSd(prior_trust_), kUclOffsetSd}},
            {"reward_units", {{"a", affine->rho}, {"b", reward_mean_ * (1.0 - affine->rho) + reward_sd_ * affine->b}}}};
   }
   document.update({{"model", !prior_ ? "none" : Affine() ? "affine" : "plain"},
@@ -616,6 +684,8 @@ std::string UclOptimizer::HyperparametersJson() const {
                    {"minimum_fit_observations", UclMinimumFitObservations(grid_.dims())},
                    {"reward_mean", reward_mean_},
                    {"reward_sd", reward_sd_},
+                   {"prior_trust", prior_trust_},
+                   {"fit_with_prior", Affine() ? KernelJson(hyper_) : json(nullptr)},
                    {"prior", prior},
                    {"map", map}});
   return document.dump();

@@ -13,6 +13,12 @@
 //      smoothness says nothing of the discrepancy's); a faithful simulator then guides the search from
 //      trial 1 and a shifted, scaled or partly wrong one is overruled by the robot's data.
 //    - prior_model "plain" (the paper's): prior mean m_sim, the prior fit's kernel, the robot's own noise.
+//    - prior_trust "evidence" (affine only; the default "full" keeps p = 1): after each model update from
+//      UclMinimumFitObservations on, p = PriorTrust, the probability of the affine model against one
+//      without the prior (a GP fitted as without a prior, plus the offset b) from their log marginal
+//      likelihoods at even odds. The posterior then takes the moments of that model average: rho ~ N(p,
+//      p kUclRhoSd^2 + p (1 - p)) (prior mean p m_sim), w_t -> p w_t + 1 - p, and for p < 1/2 the kernel
+//      fitted without the prior; the affine fit stays the next refit's start.
 //  - Without a prior: zero prior mean; reward_mean and reward_sd are the mean and sample sd of the
 //    rewards so far (1 while fewer than two differ), and the posterior is rebuilt as they change. The first
 //    initial_design asks are SpaceFillingArms (seeded).
@@ -158,6 +164,14 @@ class UclOptimizer : public Optimizer {
   bool RefitDue(int after, int through) const;
   ModelInputs InputsFor(int version) const;
   static std::unique_ptr<Model> ComputeModel(const ModelInputs& inputs);
+  // P(the prior's model | the observations) against a model without the prior, at even prior odds;
+  // nullopt when either likelihood cannot be computed.
+  struct Trust {
+    double probability = 1.0;
+    gp::MaternHyper without_prior;  // the kernel fitted without the prior
+  };
+  static std::optional<Trust> PriorTrust(const ModelInputs& inputs, const std::vector<gp::Observation>& observations,
+                                          const gp::MaternHyper& hyper);
   // What the loop has told and asked since, shared with the model job (ModelJob::work runs on another thread).
   struct Live;
   // Conditions a computed model on the observations after its version that `live` holds now, first caching
@@ -191,6 +205,7 @@ class UclOptimizer : public Optimizer {
   double noise_floor_ = kUclNoiseFloor;
   double reward_mean_ = 0.0;
   double reward_sd_ = 1.0;
+  double prior_trust_ = 1.0;                     // PriorTrust at the last model update (1 before any)
   std::vector<std::pair<int, double>> rewards_;  // every observation, raw reward, in Tell order
   std::vector<int> pending_;                     // asked and not yet told, in ask order (repeats allowed)
   std::vector<int> design_;                      // the space-filling start (no prior)

@@ -220,6 +220,7 @@ void CheckUcl(Checker& c, const StudyConfig& config) {
   c.Range("algorithm.refit_every", settings.refit_every, 0, 100000);
   c.Range("algorithm.fit_starts", settings.fit_starts, 5, 100);
   c.OneOf("algorithm.prior_model", settings.prior_model, {"affine", "plain"});
+  c.OneOf("algorithm.prior_trust", settings.prior_trust, {"evidence", "full"});
   c.Range("algorithm.initial_design", settings.initial_design, 0, 1000);
 }
 
@@ -234,6 +235,7 @@ void WriteUcl(const StudyConfig& config, json* algorithm) {
   (*algorithm)["refit_every"] = config.ucl.refit_every;
   (*algorithm)["fit_starts"] = config.ucl.fit_starts;
   (*algorithm)["prior_model"] = config.ucl.prior_model;
+  (*algorithm)["prior_trust"] = config.ucl.prior_trust;
   (*algorithm)["initial_design"] = config.ucl.initial_design;
 }
 

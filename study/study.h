@@ -101,6 +101,11 @@ struct UclSettings {
   // With a prior study: "affine" (robot = rho * sim + b + discrepancy) or "plain" (the paper's: the
   // simulation's posterior mean as the prior mean). Ignored without a prior.
   std::string prior_model = "affine";
+  // With the affine prior: "full" trusts the prior's model throughout (the horizon as it is); "evidence"
+  // weighs the prior's model by its probability against a model without the prior, from the robot's data
+  // (server/ucl.h): the horizon, (rho, b)'s prior and the kernel follow it. "full" is the default
+  // (docs/RESULTS.md "Trusting a prior by its evidence" says why), so stored studies without it keep it.
+  std::string prior_trust = "full";
   // Space-filling arms the study starts with; -1 until ParseStudy resolves it: 2 d without a prior, 0 with.
   int initial_design = -1;
 };

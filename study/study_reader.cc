@@ -102,7 +102,7 @@ const std::set<std::string>& AnnealingKeys() {
 }
 const std::set<std::string>& UclKeys() {
   static const std::set<std::string> keys = {"policy",     "temperature", "exploration", "horizon", "failed_arms", "refit_every",
-                                             "fit_starts", "prior_model", "initial_design"};
+                                             "fit_starts", "prior_model", "prior_trust", "initial_design"};
   return keys;
 }
 
@@ -272,6 +272,7 @@ void ReadUcl(Reader& r, const json& algorithm, StudyConfig* config) {
   settings.refit_every = r.Integer(algorithm, "refit_every", "algorithm", defaults.refit_every);
   settings.fit_starts = r.Integer(algorithm, "fit_starts", "algorithm", defaults.fit_starts);
   settings.prior_model = r.String(algorithm, "prior_model", "algorithm", defaults.prior_model);
+  settings.prior_trust = r.String(algorithm, "prior_trust", "algorithm", defaults.prior_trust);
   settings.failed_arms = r.String(algorithm, "failed_arms", "algorithm", defaults.failed_arms);
   settings.horizon = r.Integer(algorithm, "horizon", "algorithm", config->prior_study ? config->budget : 0);
   // Without a prior, 2 d space-filling arms (no more than the grid has) before the first model.

@@ -18,6 +18,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <nlohmann/json.hpp>
 
 #include "query/control.h"
@@ -528,6 +529,123 @@ TEST(UclAffinePrior, LearnsTheScaleAndOffsetOfARobotThatIsAScaledShiftedSimulato
   EXPECT_TRUE(json::parse(plain->HyperparametersJson()).at("map").is_null());
 }
 
+// log p(y | X) of a GP with the kernel and a fixed basis (y ~ N(0, K + H H^T + noise I)), by a dense solve
+// of its own.
+double DenseLogEvidence(const Eigen::MatrixXd& x, const Eigen::VectorXd& y, const Eigen::MatrixXd& basis,
+                        const gp::MaternHyper& hyper) {
+  Eigen::MatrixXd covariance = gp::KernelMatrix(x, x, hyper) + basis * basis.transpose();
+  covariance.diagonal().array() += hyper.noise_variance;
+  const Eigen::LLT<Eigen::MatrixXd> llt(covariance);
+  const Eigen::VectorXd alpha = llt.solve(y);
+  const double log_det = 2.0 * llt.matrixL().toDenseMatrix().diagonal().array().log().sum();
+  return -0.5 * y.dot(alpha) - 0.5 * log_det - 0.5 * static_cast<double>(y.size()) * std::log(2.0 * std::numbers::pi);
+}
+
+gp::MaternHyper KernelFromJson(const json& kernel, const StudyConfig& config) {
+  gp::MaternHyper hyper;
+  hyper.length_scales.resize(static_cast<Eigen::Index>(config.space.size()));
+  for (std::size_t d = 0; d < config.space.size(); ++d)
+    hyper.length_scales(static_cast<Eigen::Index>(d)) = kernel.at("length_scales").at(config.space[d].name).get<double>();
+  hyper.signal_variance = kernel.at("signal_variance").get<double>();
+  hyper.noise_variance = kernel.at("noise_variance").get<double>();
+  return hyper;
+}
+
+// prior_trust "evidence": after each refit the probability of the prior's model against a model without
+// it (a GP of its own plus an offset), at even odds. A robot that is the simulator keeps it near 1; one
+// whose landscape is unrelated to the simulator's drops it below 1/2, and then: the horizon is weighed by
+// it, (rho, b)'s prior takes the mixture's moments (rho: mean p, variance p 0.5^2 + p (1 - p)), and the
+// posterior uses the kernel fitted without the prior. The probability is checked against dense solves of
+// both models' evidence from the exported kernels.
+TEST(UclPriorTrust, EvidenceAgainstThePriorWidensTheSearchAndMovesTheMapsPriorToTheMixture) {
+  json study = UclStudy("ucl", "sim");
+  study["budget"] = 20;
+  study["space"][0]["steps"] = 9;
+  study["space"][1]["steps"] = 9;
+  study["algorithm"]["prior_trust"] = "evidence";
+  const StudyConfig config = MustParse(study);
+  const ArmGrid grid(config.space);
+  PriorData prior;
+  for (int arm = 0; arm < grid.arms(); ++arm) prior.push_back({grid.PointOf(arm), CostAt(grid.PointOf(arm))});
+  // A robot whose only good gaits are a narrow peak in a corner the simulator calls poor.
+  const auto elsewhere = [](const Point& point) {
+    return -8.0 * std::exp(-(point[0] - 0.8) * (point[0] - 0.8) / 0.02 - (point[1] - 0.5) * (point[1] - 0.5) / 0.2);
+  };
+  std::unique_ptr<UclOptimizer> faithful = MustCreate(config, prior);
+  std::unique_ptr<UclOptimizer> wrong = MustCreate(config, prior);
+  ASSERT_TRUE(faithful && wrong);
+  EXPECT_EQ(json::parse(wrong->HyperparametersJson()).at("prior_trust").get<double>(), 1.0);  // before a fit
+  for (int arm = 0; arm < grid.arms(); arm += 3) {
+    faithful->Tell(grid.PointOf(arm), CostAt(grid.PointOf(arm)));
+    wrong->Tell(grid.PointOf(arm), elsewhere(grid.PointOf(arm)));
+  }
+  const json kept = json::parse(faithful->HyperparametersJson());
+  const json dropped = json::parse(wrong->HyperparametersJson());
+  const double p_kept = kept.at("prior_trust").get<double>(), p = dropped.at("prior_trust").get<double>();
+  EXPECT_GT(p_kept, 0.9) << kept.dump();
+  EXPECT_LT(p, 0.5) << dropped.dump();
+
+  // The evidence of both models, by dense solves over the observed arms.
+  const auto n = static_cast<Eigen::Index>(wrong->posterior().observations().size());
+  Eigen::MatrixXd x(n, 2), with_basis(n, 2), without_basis = Eigen::MatrixXd::Constant(n, 1, kUclOffsetSd);
+  Eigen::VectorXd y(n), residual(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const gp::Observation& observation = wrong->posterior().observations()[static_cast<std::size_t>(i)];
+    x.row(i) = wrong->posterior().grid().row(observation.arm);
+    y(i) = observation.y;
+    residual(i) = observation.y - wrong->prior_mean()(observation.arm);
+    with_basis.row(i) << kUclRhoSd * wrong->prior_mean()(observation.arm), kUclOffsetSd;
+  }
+  const double log_with = DenseLogEvidence(x, residual, with_basis, KernelFromJson(dropped.at("fit_with_prior"), config));
+  const double log_without = DenseLogEvidence(x, y, without_basis, KernelFromJson(dropped, config));
+  EXPECT_NEAR(p, 1.0 / (1.0 + std::exp(log_without - log_with)), 1e-9);
+  EXPECT_NE(dropped.at("length_scales"), dropped.at("fit_with_prior").at("length_scales"));
+  EXPECT_EQ(kept.at("length_scales"), kept.at("fit_with_prior").at("length_scales"));
+
+  // The index: Q = mu + (p w_t + 1 - p) Phi^-1(1 - 1/(K t)) sigma, horizon 20.
+  EXPECT_EQ(config.ucl.horizon, 20);
+  for (int t : {1, 10, 20}) {
+    const double weight = p * UclHorizonWeight(t, 20) + (1.0 - p);
+    EXPECT_NEAR(wrong->Quantile(t), weight * UclQuantile(t), 1e-12) << t;
+  }
+  // The map's prior: the mixture's moments.
+  const json map = dropped.at("map");
+  EXPECT_NEAR(map.at("prior_mean").at(0).get<double>(), p, 1e-15);
+  EXPECT_NEAR(map.at("prior_sd").at(0).get<double>(), std::sqrt(p * kUclRhoSd * kUclRhoSd + p * (1.0 - p)), 1e-15);
+  EXPECT_EQ(map.at("prior_sd").at(1).get<double>(), kUclOffsetSd);
+  // The posterior's prior mean at each arm is p m_sim: each arm's mean given the data (from a
+  // dense solve with that prior) agrees.
+  const gp::MaternHyper kernel = KernelFromJson(dropped, config);
+  const Eigen::MatrixXd& rows = wrong->posterior().grid();
+  const Eigen::VectorXd m = p * wrong->prior_mean();
+  const double rho_sd = std::sqrt(p * kUclRhoSd * kUclRhoSd + p * (1.0 - p));
+  Eigen::MatrixXd h(grid.arms(), 2);
+  for (int arm = 0; arm < grid.arms(); ++arm) h.row(arm) << rho_sd * wrong->prior_mean()(arm), kUclOffsetSd;
+  Eigen::MatrixXd h_observed(n, 2);
+  Eigen::VectorXd m_observed(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int arm = wrong->posterior().observations()[static_cast<std::size_t>(i)].arm;
+    h_observed.row(i) = h.row(arm);
+    m_observed(i) = m(arm);
+  }
+  Eigen::MatrixXd covariance = gp::KernelMatrix(x, x, kernel) + h_observed * h_observed.transpose();
+  covariance.diagonal().array() += kernel.noise_variance;
+  const Eigen::VectorXd alpha = covariance.llt().solve(y - m_observed);
+  const Eigen::MatrixXd cross = gp::KernelMatrix(rows, x, kernel) + h * h_observed.transpose();
+  const Eigen::VectorXd mean = m + cross * alpha;
+  for (int arm = 0; arm < grid.arms(); ++arm) EXPECT_NEAR(wrong->posterior().mean()(arm), mean(arm), 1e-8) << arm;
+
+  // "full" (the default) keeps the horizon, the map's prior and the kernel as they were.
+  study["algorithm"].erase("prior_trust");
+  std::unique_ptr<UclOptimizer> full = MustCreate(MustParse(study), prior);
+  ASSERT_TRUE(full);
+  for (int arm = 0; arm < grid.arms(); arm += 3) full->Tell(grid.PointOf(arm), elsewhere(grid.PointOf(arm)));
+  const json full_json = json::parse(full->HyperparametersJson());
+  EXPECT_EQ(full_json.at("prior_trust").get<double>(), 1.0);
+  EXPECT_EQ(full_json.at("map").at("prior_mean").at(0).get<double>(), 1.0);
+  EXPECT_NEAR(full->Quantile(10), UclHorizonWeight(10, 20) * UclQuantile(10), 1e-12);
+}
+
 // --- Priors --------------------------------------------------------------------------------------------
 
 TEST(SummarisePrior, KRunsOfAnArmGiveTheirMeanWithMultiplierOneOverKAndOutsidePointsAreIgnored) {
@@ -708,12 +826,14 @@ TEST(UclSettings, DefaultsAreFilledInAndRoundTrip) {
   EXPECT_EQ(config.ucl.exploration, 1.0);
   EXPECT_EQ(config.ucl.horizon, 0);         // without a prior: the paper's index
   EXPECT_EQ(config.ucl.failed_arms, "exclude");
+  EXPECT_EQ(config.ucl.prior_trust, "full");
   EXPECT_EQ(MustParse(UclStudy("ucl", "sim")).ucl.horizon, 12);  // with one: the budget
   EXPECT_EQ(config.ucl.initial_design, 4);  // 2 d without a prior
   EXPECT_EQ(MustParse(UclStudy("ucl", "sim")).ucl.initial_design, 0);
   json study = UclStudy();
   study["algorithm"].update(
-      {{"policy", "softmax"}, {"temperature", 0.5}, {"exploration", 1.25}, {"horizon", 30}, {"refit_every", 4}, {"fit_starts", 8}});
+      {{"policy", "softmax"}, {"temperature", 0.5}, {"exploration", 1.25}, {"horizon", 30}, {"refit_every", 4}, {"fit_starts", 8},
+       {"prior_trust", "evidence"}});
   const StudyConfig softmax = MustParse(study);
   const StudyConfig again = MustParse(json::parse(StudyToJson(softmax)));
   EXPECT_EQ(again.ucl.policy, "softmax");
@@ -722,6 +842,7 @@ TEST(UclSettings, DefaultsAreFilledInAndRoundTrip) {
   EXPECT_EQ(again.ucl.horizon, 30);
   EXPECT_EQ(again.ucl.refit_every, 4);
   EXPECT_EQ(again.ucl.fit_starts, 8);
+  EXPECT_EQ(again.ucl.prior_trust, "evidence");
 }
 
 TEST(UclSettings, BadSettingsAreRefusedByName) {
@@ -740,6 +861,7 @@ TEST(UclSettings, BadSettingsAreRefusedByName) {
   EXPECT_TRUE(RefusedWith(with("horizon", -2), "algorithm.horizon", "must be in [0, 1000000]"));
   EXPECT_TRUE(RefusedWith(with("failed_arms", "skip"), "algorithm.failed_arms", "must be one of exclude, retry"));
   EXPECT_TRUE(RefusedWith(with("horizon", 2.5), "algorithm.horizon", "integer"));
+  EXPECT_TRUE(RefusedWith(with("prior_trust", "some"), "algorithm.prior_trust", "must be one of evidence, full"));
   EXPECT_TRUE(RefusedWith(with("refit_every", -1), "algorithm.refit_every", "must be in [0, 100000]"));
   EXPECT_TRUE(RefusedWith(with("fit_starts", 2), "algorithm.fit_starts", "must be in [5, 100]"));
   EXPECT_TRUE(RefusedWith(with("refit", 2), "algorithm.refit", "unknown key"));
