@@ -4,6 +4,7 @@
 #include <cmath>
 #include <complex>
 #include <cstddef>
+#include <numbers>
 #include <numeric>
 #include <sstream>
 #include <vector>
@@ -173,6 +174,50 @@ Result<HeightSpectrum> SpectrumOfTrace(const Trace& trace, double frequency_hz, 
   if (!windows.ok()) return windows.status();
   spectrum.windows = std::move(windows).value();
   return spectrum;
+}
+
+Result<HeightSpectrum> SpectrumOfAcceleration(const std::vector<double>& t_s, const std::vector<double>& accel_z,
+                                              double sample_rate_hz, double frequency_hz, const CostSettings& settings) {
+  if (!std::isfinite(frequency_hz) || frequency_hz <= 0.0)
+    return Status::InvalidArgument(Message("frequency_hz must be positive and finite, got ", frequency_hz));
+  if (std::string why; !settings.Valid(frequency_hz, &why)) return Status::InvalidArgument("cost settings: " + why);
+  if (!std::isfinite(sample_rate_hz) || sample_rate_hz <= 0.0)
+    return Status::InvalidArgument(Message("IMU sample_rate_hz must be positive and finite, got ", sample_rate_hz));
+  if (t_s.empty()) return Status::InvalidArgument("IMU trace is empty");
+  if (accel_z.size() != t_s.size())
+    return Status::InvalidArgument(Message("IMU trace vectors have different lengths: t_s ", t_s.size(), ", accel_z ", accel_z.size()));
+  if (Status status = CheckFinite(t_s, "t_s"); !status.ok()) return status;
+  if (Status status = CheckFinite(accel_z, "accel_z"); !status.ok()) return status;
+
+  HeightSpectrum spectrum;
+  const auto first = std::find_if(t_s.begin(), t_s.end(), [&](double t) { return t >= settings.settle_s; });
+  spectrum.first_settled = static_cast<std::size_t>(first - t_s.begin());
+  const std::size_t settled = t_s.size() - spectrum.first_settled;
+  if (settled < kMinSettledSamples) {
+    return Status::InvalidArgument(Message("IMU trace too short: ", settled, " samples at or after settle_s = ",
+                                           settings.settle_s, " s, need at least ", kMinSettledSamples));
+  }
+  spectrum.bin_hz = sample_rate_hz / static_cast<double>(settled);
+  spectrum.magnitude = MagnitudeSpectrum(accel_z, spectrum.first_settled);
+  spectrum.magnitude[0] = 0.0;
+  for (std::size_t k = 1; k < spectrum.magnitude.size(); ++k) {
+    const double omega = 2.0 * std::numbers::pi * static_cast<double>(k) * spectrum.bin_hz;
+    spectrum.magnitude[k] /= omega * omega;
+  }
+  Result<std::vector<HarmonicWindow>> windows =
+      HarmonicWindows(spectrum.magnitude, settled, sample_rate_hz, frequency_hz, settings);
+  if (!windows.ok()) return windows.status();
+  spectrum.windows = std::move(windows).value();
+  return spectrum;
+}
+
+Result<double> HarmonicScoreOfAcceleration(const std::vector<double>& t_s, const std::vector<double>& accel_z,
+                                           double sample_rate_hz, double frequency_hz, const CostSettings& settings) {
+  Result<HeightSpectrum> spectrum = SpectrumOfAcceleration(t_s, accel_z, sample_rate_hz, frequency_hz, settings);
+  if (!spectrum.ok()) return spectrum.status();
+  double score = 0.0;
+  for (const HarmonicWindow& window : spectrum->windows) score += window.contribution;
+  return score;
 }
 
 Result<GaitMetrics> ScoreTrace(const Trace& trace, double frequency_hz, const CostSettings& settings) {

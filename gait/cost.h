@@ -66,6 +66,21 @@ struct HeightSpectrum {
 // (which scores exactly this spectrum). For plots of the cost (the paper's Figs. 3 and 5).
 Result<HeightSpectrum> SpectrumOfTrace(const Trace& trace, double frequency_hz, const CostSettings& settings);
 
+// The height spectrum of eq. 2 from the body's vertical acceleration instead of its height (an on-board IMU,
+// imu.h): accel_z[i] in m/s^2, world frame, gravity removed, sampled at t_s[i] (time-ordered, uniform at
+// sample_rate_hz). Z_k = |FFT(a - mean a)|_k / (2 pi k fs / n)^2 for k >= 1 and Z_0 = 0: the spectrum of the
+// height whose second derivative a is (Z(w) = -A(w) / w^2), but for its mean, which no window sees. Computed
+// in the frequency domain rather than by integrating twice: every window of S lies at least w - f above
+// 0 Hz, where dividing by w^2 is well conditioned, while a double integral turns an accelerometer's bias
+// into a drift growing as t^2 whose removal (a high-pass filter, per-stride detrending) changes |Z| in the
+// lower windows; here a constant bias falls in bin 0 and a slowly wandering one in bins below the first
+// window. The same settle time, windows, checks and failures as SpectrumOfTrace.
+Result<HeightSpectrum> SpectrumOfAcceleration(const std::vector<double>& t_s, const std::vector<double>& accel_z,
+                                              double sample_rate_hz, double frequency_hz, const CostSettings& settings);
+// S (eq. 2) of that spectrum.
+Result<double> HarmonicScoreOfAcceleration(const std::vector<double>& t_s, const std::vector<double>& accel_z,
+                                           double sample_rate_hz, double frequency_hz, const CostSettings& settings);
+
 // Scores a trace of a gait driven at frequency_hz. Fails with a reason when the trace is empty, has
 // mismatched lengths, non-finite samples, too few samples after settle_s, or no FFT bin in a window.
 // Also fails when frequency_hz or sample_rate_hz is not positive and finite, the settings are not

@@ -1,0 +1,28 @@
+#include "gait/imu.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace gaitopt {
+
+Result<double> VerticalAcceleration(const Quaternion& q, const Vector3& f, double gravity_mps2) {
+  for (double value : {q.w, q.x, q.y, q.z})
+    if (!std::isfinite(value)) return Status::InvalidArgument("IMU orientation is not finite");
+  for (double value : {f.x, f.y, f.z})
+    if (!std::isfinite(value)) return Status::InvalidArgument("IMU linear acceleration is not finite");
+  if (!std::isfinite(gravity_mps2)) return Status::InvalidArgument("gravity is not finite");
+  const double norm2 = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
+  if (!(norm2 > 1e-12)) {
+    std::ostringstream message;
+    message << "IMU orientation has length " << std::sqrt(norm2) << ": not a rotation";
+    return Status::InvalidArgument(message.str());
+  }
+  // The third row of the rotation matrix of q / |q|, applied to f.
+  const double s = 2.0 / norm2;
+  const double row_x = s * (q.x * q.z - q.w * q.y);
+  const double row_y = s * (q.y * q.z + q.w * q.x);
+  const double row_z = 1.0 - s * (q.x * q.x + q.y * q.y);
+  return row_x * f.x + row_y * f.y + row_z * f.z - gravity_mps2;
+}
+
+}  // namespace gaitopt

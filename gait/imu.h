@@ -1,0 +1,30 @@
+// Trials without motion capture: the body's vertical acceleration in the world frame from an on-board IMU,
+// from the orientation it reports and the specific force its accelerometer measures. The height spectrum
+// of eq. 2 is then computed from that acceleration (cost.h, SpectrumOfAcceleration).
+//
+// Conventions are those of sensor_msgs/Imu: `orientation` rotates body-frame vectors into the world frame
+// (z up), and `specific_force` is the accelerometer's reading in the body frame, which at rest on level
+// ground is (0, 0, +g). The body's acceleration in the world is R(q) f - (0, 0, g).
+// Pure functions; any thread.
+#pragma once
+
+#include "gait/status.h"
+
+namespace gaitopt {
+
+inline constexpr double kStandardGravity = 9.80665;  // m/s^2, what IMU drivers use
+
+struct Quaternion {
+  double w = 1.0, x = 0.0, y = 0.0, z = 0.0;
+};
+
+struct Vector3 {
+  double x = 0.0, y = 0.0, z = 0.0;
+};
+
+// (R(q) f)_z - gravity, m/s^2, with q normalised first: the world-frame vertical acceleration of the body,
+// gravity removed. Fails, naming the input, when a component is not finite or q has (near) zero length.
+Result<double> VerticalAcceleration(const Quaternion& orientation, const Vector3& specific_force,
+                                    double gravity_mps2 = kStandardGravity);
+
+}  // namespace gaitopt
