@@ -266,6 +266,35 @@ struct Ros2Wire<BatteryState> {
 };
 
 template <>
+struct Ros2Wire<Imu> {
+  using C = sensor_msgs_msg_dds__Imu_;
+  static const dds_topic_descriptor_t* Descriptor() { return &sensor_msgs_msg_dds__Imu__desc; }
+  static void ToWire(const Imu& m, C* c, Scratch*) {
+    c->header = ros2::ToWire(m.header);
+    c->orientation = ros2::ToWire(m.orientation);
+    std::copy(m.orientation_covariance.begin(), m.orientation_covariance.end(), c->orientation_covariance);
+    c->angular_velocity = ros2::ToWire(m.angular_velocity);
+    std::copy(m.angular_velocity_covariance.begin(), m.angular_velocity_covariance.end(), c->angular_velocity_covariance);
+    c->linear_acceleration = ros2::ToWire(m.linear_acceleration);
+    std::copy(m.linear_acceleration_covariance.begin(), m.linear_acceleration_covariance.end(),
+              c->linear_acceleration_covariance);
+  }
+  static Imu FromWire(const C& c) {
+    Imu m;
+    m.header = ros2::FromWire(c.header);
+    m.orientation = ros2::FromWire(c.orientation);
+    std::copy(std::begin(c.orientation_covariance), std::end(c.orientation_covariance), m.orientation_covariance.begin());
+    m.angular_velocity = ros2::FromWire(c.angular_velocity);
+    std::copy(std::begin(c.angular_velocity_covariance), std::end(c.angular_velocity_covariance),
+              m.angular_velocity_covariance.begin());
+    m.linear_acceleration = ros2::FromWire(c.linear_acceleration);
+    std::copy(std::begin(c.linear_acceleration_covariance), std::end(c.linear_acceleration_covariance),
+              m.linear_acceleration_covariance.begin());
+    return m;
+  }
+};
+
+template <>
 struct Ros2Wire<PoseStamped> {
   using C = geometry_msgs_msg_dds__PoseStamped_;
   static const dds_topic_descriptor_t* Descriptor() { return &geometry_msgs_msg_dds__PoseStamped__desc; }
@@ -472,6 +501,11 @@ template Result<TFMessage> DecodeSample<TFMessage>(std::string_view);
 template std::string EncodeSample<TFMessage>(const TFMessage&);
 template class Ros2Writer<TFMessage>;
 template class Ros2Reader<TFMessage>;
+template const char* DdsTypeName<Imu>();
+template Result<Imu> DecodeSample<Imu>(std::string_view);
+template std::string EncodeSample<Imu>(const Imu&);
+template class Ros2Writer<Imu>;
+template class Ros2Reader<Imu>;
 template const char* DdsTypeName<Odometry>();
 template Result<Odometry> DecodeSample<Odometry>(std::string_view);
 template std::string EncodeSample<Odometry>(const Odometry&);

@@ -164,6 +164,18 @@ struct Odometry {
   PoseWithCovariance pose;
   TwistWithCovariance twist;
 };
+// sensor_msgs/msg/Imu: the IMU frame's orientation in a z-up world frame, its angular velocity (rad/s) and
+// linear acceleration (m/s^2, specific force: +g on z at rest and level) in its own frame; covariances
+// row-major, element 0 = -1 where the driver does not provide the quantity.
+struct Imu {
+  Header header;
+  Quaternion orientation;
+  std::array<double, 9> orientation_covariance{};
+  Vector3 angular_velocity;
+  std::array<double, 9> angular_velocity_covariance{};
+  Vector3 linear_acceleration;
+  std::array<double, 9> linear_acceleration_covariance{};
+};
 // tf2_msgs/msg/TFMessage, on /tf (DDS "rt/tf").
 struct TFMessage {
   std::vector<TransformStamped> transforms;

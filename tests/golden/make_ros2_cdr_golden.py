@@ -157,6 +157,25 @@ def battery_state_sample():
     return c.sample()
 
 
+def imu_sample():
+    # sensor_msgs/Imu: Header header, geometry_msgs/Quaternion orientation (x, y, z, w), float64[9]
+    # orientation_covariance, geometry_msgs/Vector3 angular_velocity, float64[9] angular_velocity_covariance,
+    # geometry_msgs/Vector3 linear_acceleration, float64[9] linear_acceleration_covariance.
+    c = Cdr()
+    header(c, 1797480004, 2500000, "imu_link")
+    quaternion(c, (0.0087265, -0.0261769, 0.0, 0.9996192))
+    for k in range(9):
+        c.double(1e-4 if k % 4 == 0 else 0.0)
+    vector3(c, (0.01, -0.25, 0.002))
+    c.double(-1.0)  # no angular velocity covariance: element 0 is -1
+    for k in range(8):
+        c.double(0.0)
+    vector3(c, (0.51, -0.03, 9.91))
+    for k in range(9):
+        c.double(2.5e-3 * (k + 1))
+    return c.sample()
+
+
 def main():
     golden = {
         "source": "tests/golden/make_ros2_cdr_golden.py",
@@ -165,6 +184,7 @@ def main():
         "odometry": odometry_sample(),
         "rigid_bodies": rigid_bodies_sample(),
         "battery_state": battery_state_sample(),
+        "imu": imu_sample(),
     }
     text = json.dumps(golden, indent=1) + "\n"
     if "--check" in sys.argv[1:]:

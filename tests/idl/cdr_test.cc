@@ -239,6 +239,31 @@ TEST(CdrSample, Ros2BatteryStateHasRosWireBytes) {
   EXPECT_STREQ(ros2::DdsTypeName<ros2::BatteryState>(), "sensor_msgs::msg::dds_::BatteryState_");
 }
 
+TEST(CdrSample, Ros2ImuHasRosWireBytes) {
+  ros2::Imu sent;
+  sent.header = {{1797480004, 2500000}, "imu_link"};
+  sent.orientation = {0.0087265, -0.0261769, 0.0, 0.9996192};
+  sent.orientation_covariance = {1e-4, 0, 0, 0, 1e-4, 0, 0, 0, 1e-4};
+  sent.angular_velocity = {0.01, -0.25, 0.002};
+  sent.angular_velocity_covariance = {-1.0, 0, 0, 0, 0, 0, 0, 0, 0};
+  sent.linear_acceleration = {0.51, -0.03, 9.91};
+  for (std::size_t k = 0; k < 9; ++k) sent.linear_acceleration_covariance[k] = 2.5e-3 * static_cast<double>(k + 1);
+  const std::string golden = GoldenSample("imu");
+  ASSERT_FALSE(golden.empty());
+  EXPECT_EQ(ros2::EncodeSample(sent), golden);
+  Result<ros2::Imu> got = ros2::DecodeSample<ros2::Imu>(golden);
+  ASSERT_TRUE(got.ok()) << got.message();
+  EXPECT_EQ(got->header.frame_id, "imu_link");
+  EXPECT_EQ(got->orientation.y, -0.0261769);
+  EXPECT_EQ(got->orientation.w, 0.9996192);
+  EXPECT_EQ(got->orientation_covariance[4], 1e-4);
+  EXPECT_EQ(got->angular_velocity.y, -0.25);
+  EXPECT_EQ(got->angular_velocity_covariance[0], -1.0);
+  EXPECT_EQ(got->linear_acceleration.z, 9.91);
+  EXPECT_EQ(got->linear_acceleration_covariance[8], 2.5e-3 * 9);
+  EXPECT_STREQ(ros2::DdsTypeName<ros2::Imu>(), "sensor_msgs::msg::dds_::Imu_");
+}
+
 TEST(CdrSample, Ros2MessagesCarryRosTypeNames) {
   EXPECT_STREQ(ros2::DdsTypeName<ros2::TransformStamped>(), "geometry_msgs::msg::dds_::TransformStamped_");
   EXPECT_STREQ(ros2::DdsTypeName<ros2::TFMessage>(), "tf2_msgs::msg::dds_::TFMessage_");
