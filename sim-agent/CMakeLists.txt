@@ -1,7 +1,7 @@
 # The planar QRHex simulator model: a library the sim agent's Body, calibration and the emulator build on.
 gaitopt_cc_library(NAME gaitopt_sim_model
-  SRCS qrhex_model.cc detail/qrhex_dynamics.cc model_file.cc reality_gap.cc calibration.cc
-  HDRS qrhex_model.h detail/qrhex_dynamics.h model_file.h reality_gap.h calibration.h
+  SRCS qrhex_model.cc detail/qrhex_dynamics.cc model_file.cc reality_gap.cc calibration.cc imu_model.cc
+  HDRS qrhex_model.h detail/qrhex_dynamics.h model_file.h reality_gap.h calibration.h imu_model.h
   DEPS gaitopt_gait Eigen3::Eigen Threads::Threads
   PRIVATE_DEPS gaitopt_json nlohmann_json::nlohmann_json)
 # The integrator's inner loop calls sqrt, sin and cos every step: without errno (which nothing here reads)

@@ -186,7 +186,8 @@ Status QrhexModel::Start(const TrialSpec& spec, const std::array<double, kLegCou
   total_steps_ = static_cast<long long>(std::ceil(spec.duration_s / params_.dt_s - 1e-9));
   trace_ = Trace{};
   trace_.sample_rate_hz = spec.sample_rate_hz;
-  for (std::vector<double>* channel : {&trace_.t_s, &trace_.z_m, &trace_.x_m, &trace_.y_m})
+  pitch_.clear();
+  for (std::vector<double>* channel : {&trace_.t_s, &trace_.z_m, &trace_.x_m, &trace_.y_m, &pitch_})
     channel->reserve(static_cast<std::size_t>(samples));
 
   // Stand the robot on its legs at the clock's t = 0 angles and hold them there while it settles.
@@ -263,7 +264,7 @@ void QrhexModel::ComputeTargets(double t_s, std::array<detail::LegTarget, kLegCo
   }
 }
 
-void QrhexModel::RecordSamplesUpTo(double prev_x, double prev_z) {
+void QrhexModel::RecordSamplesUpTo(double prev_x, double prev_z, double prev_pitch) {
   // Samples falling inside the step just taken, linearly interpolated between its ends.
   const double dt = params_.dt_s;
   const double t_end = time_s();
@@ -277,6 +278,7 @@ void QrhexModel::RecordSamplesUpTo(double prev_x, double prev_z) {
     trace_.x_m.push_back(prev_x + w * (x - prev_x));
     trace_.z_m.push_back(prev_z + w * (z - prev_z));
     trace_.y_m.push_back(0.0);
+    pitch_.push_back(prev_pitch + w * (pitch_rad() - prev_pitch));
     ++next_sample_;
     next_sample_s_ = static_cast<double>(next_sample_) / spec_.sample_rate_hz;
   }
@@ -307,9 +309,10 @@ double QrhexModel::Advance(double until_s) {
     const double t_s = time_s();
     const bool sampling = next_sample_ < sample_count_ && next_sample_s_ <= t_s + params_.dt_s + 1e-12;
     const double prev_x = sampling ? body_x_m() : 0.0, prev_z = sampling ? body_z_m() : 0.0;
+    const double prev_pitch = pitch_rad();
     ComputeTargets(t_s, &targets);
     if (!StepOnce(targets)) break;
-    if (sampling) RecordSamplesUpTo(prev_x, prev_z);
+    if (sampling) RecordSamplesUpTo(prev_x, prev_z, prev_pitch);
   }
   return time_s();
 }
@@ -343,6 +346,7 @@ Result<TrialRecord> QrhexModel::Finish() {
                          std::to_string(sample_count_) + " samples");
   TrialRecord record;
   record.trace = std::move(trace_);
+  record.pitch_rad = std::move(pitch_);
   record.energy_j = energy_j_;
   record.mechanical_work_j = work_j_;
   record.copper_loss_j = copper_loss_j_;

@@ -49,6 +49,7 @@
 
 #include <array>
 #include <string>
+#include <vector>
 
 #include "gait/buehler_clock.h"
 #include "gait/status.h"
@@ -113,6 +114,7 @@ struct TrialSpec {
 
 struct TrialRecord {
   Trace trace;                    // round(duration_s * sample_rate_hz) samples at t = k / sample_rate_hz
+  std::vector<double> pitch_rad;  // the body's pitch (nose up positive) at each of those samples
   double energy_j = 0.0;          // battery (electrical) energy of the motors, J (see the motor model)
   double mechanical_work_j = 0.0; // net shaft work, integral of sum tau * joint rate (signed), J
   double copper_loss_j = 0.0;     // integral of sum i^2 R, J
@@ -192,7 +194,7 @@ class QrhexModel {
   // The clock's targets at t_s, bit for bit BuehlerClock::LegAngle/LegVelocity, legs sharing a phase
   // computed once.
   void ComputeTargets(double t_s, std::array<detail::LegTarget, kLegCount>* targets) const;
-  void RecordSamplesUpTo(double prev_x, double prev_z);
+  void RecordSamplesUpTo(double prev_x, double prev_z, double prev_pitch);
   double AdvanceExternal(double until_s);
   // One step with these targets: integrates, books the motors' energy, checks for divergence.
   bool StepOnce(const std::array<detail::LegTarget, kLegCount>& targets);
@@ -222,6 +224,7 @@ class QrhexModel {
   double work_j_ = 0.0;
   double copper_loss_j_ = 0.0;
   Trace trace_;
+  std::vector<double> pitch_;
 };
 
 }  // namespace gaitopt::sim

@@ -59,3 +59,9 @@ target_link_libraries(ucl_bench PRIVATE gaitopt_server_core CLI11::CLI11 nlohman
 # Canned-result agents in one process for the server's ingest and round-trip benchmarks (server_load.py).
 add_executable(load_agents load_agents.cc)
 target_link_libraries(load_agents PRIVATE gaitopt_wire gaitopt_program CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# The IMU's height spectrum against the true height's over a grid of gaits on the simulated robot.
+add_executable(imu_landscape
+  imu_landscape.cc
+)
+target_link_libraries(imu_landscape PRIVATE gaitopt_sim_model CLI11::CLI11 nlohmann_json::nlohmann_json Eigen3::Eigen)

@@ -1,0 +1,107 @@
+// Tests of the simulator's IMU (sim-agent/imu_model.h): without noise it reads the body's specific force, so
+// that the vertical acceleration recovered from it (gaitopt::VerticalAcceleration) is the second difference
+// of the recorded height; the pitch is recorded with the trace; the noise has the stated white-noise level
+// and seeds reproduce it; bad input is refused by name.
+#include "sim-agent/imu_model.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <vector>
+
+#include "gait/buehler_clock.h"
+#include "sim-agent/qrhex_model.h"
+
+namespace gaitopt::sim {
+namespace {
+
+ImuNoise Quiet() {
+  ImuNoise noise;
+  noise.accel_noise_density = noise.accel_bias_sd = noise.accel_bias_walk = 0.0;
+  noise.attitude_offset_sd_rad = noise.attitude_noise_sd_rad = 0.0;
+  return noise;
+}
+
+TEST(SimulatedImu, WithoutNoiseTheRecoveredVerticalAccelerationIsTheHeightsSecondDifference) {
+  QrhexModel model{ModelParams{}};
+  Result<TrialRecord> record = model.Run({BoundGait(3.4, 0.5, 1.4, 0.3), 4.0, 500.0});
+  ASSERT_TRUE(record.ok()) << record.message();
+  ASSERT_EQ(record->pitch_rad.size(), record->trace.t_s.size());
+  const double pitch_range = *std::max_element(record->pitch_rad.begin(), record->pitch_rad.end()) -
+                             *std::min_element(record->pitch_rad.begin(), record->pitch_rad.end());
+  EXPECT_GT(pitch_range, 0.01);  // the bound pitches the body: the rotation matters
+  Result<std::vector<ImuSample>> imu = SimulateImu(record->trace, record->pitch_rad, Quiet(), 1);
+  ASSERT_TRUE(imu.ok()) << imu.message();
+  Result<std::vector<double>> accel = VerticalAccelerations(*imu);
+  ASSERT_TRUE(accel.ok());
+  const std::vector<double>& z = record->trace.z_m;
+  const double period = 1.0 / 500.0;
+  for (std::size_t k = 1; k + 1 < z.size(); ++k)
+    EXPECT_NEAR((*accel)[k], (z[k + 1] - 2.0 * z[k] + z[k - 1]) / (period * period), 1e-9) << k;
+}
+
+TEST(SimulatedImu, AtRestNoseUpItReadsGravityInTheBodyFrameAndNoVerticalAcceleration) {
+  Trace still;
+  still.sample_rate_hz = 200.0;
+  for (int k = 0; k < 10; ++k) {
+    still.t_s.push_back(k / 200.0);
+    still.x_m.push_back(0.3);
+    still.y_m.push_back(0.0);
+    still.z_m.push_back(0.1);
+  }
+  const std::vector<double> nose_up(still.t_s.size(), 0.3);
+  Result<std::vector<ImuSample>> imu = SimulateImu(still, nose_up, Quiet(), 1);
+  ASSERT_TRUE(imu.ok());
+  // Gravity's reaction (up) seen from a body pitched nose up by 0.3 rad: forward and up components.
+  EXPECT_NEAR((*imu)[4].specific_force.x, kStandardGravity * std::sin(0.3), 1e-12);
+  EXPECT_NEAR((*imu)[4].specific_force.z, kStandardGravity * std::cos(0.3), 1e-12);
+  Result<std::vector<double>> accel = VerticalAccelerations(*imu);
+  ASSERT_TRUE(accel.ok());
+  for (double a : *accel) EXPECT_NEAR(a, 0.0, 1e-12);
+}
+
+TEST(SimulatedImu, TheWhiteNoiseHasTheStatedDensityAndASeedReproducesIt) {
+  Trace still;
+  still.sample_rate_hz = 1000.0;
+  for (int k = 0; k < 100000; ++k) {
+    still.t_s.push_back(k / 1000.0);
+    still.x_m.push_back(0.0);
+    still.y_m.push_back(0.0);
+    still.z_m.push_back(0.1);
+  }
+  const std::vector<double> level(still.t_s.size(), 0.0);
+  ImuNoise noise = Quiet();
+  noise.accel_noise_density = 1.5e-3;
+  Result<std::vector<ImuSample>> a = SimulateImu(still, level, noise, 7), b = SimulateImu(still, level, noise, 7),
+                                 c = SimulateImu(still, level, noise, 8);
+  ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+  double sum = 0.0, squares = 0.0;
+  for (const ImuSample& sample : *a) {
+    sum += sample.specific_force.z - kStandardGravity;
+    squares += (sample.specific_force.z - kStandardGravity) * (sample.specific_force.z - kStandardGravity);
+  }
+  const double n = static_cast<double>(a->size()), mean = sum / n;
+  EXPECT_NEAR(std::sqrt(squares / n - mean * mean), 1.5e-3 * std::sqrt(1000.0), 0.02 * 1.5e-3 * std::sqrt(1000.0));
+  EXPECT_EQ((*a)[500].specific_force.z, (*b)[500].specific_force.z);
+  EXPECT_NE((*a)[500].specific_force.z, (*c)[500].specific_force.z);
+}
+
+TEST(SimulatedImu, BadInputIsRefusedByName) {
+  Trace trace;
+  trace.sample_rate_hz = 500.0;
+  trace.t_s = {0.0, 0.002, 0.004};
+  trace.x_m = trace.y_m = trace.z_m = {0.0, 0.0, 0.0};
+  Result<std::vector<ImuSample>> bad = SimulateImu(trace, {0.0, 0.0}, Quiet(), 1);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("differ in length"), std::string::npos);
+  ImuNoise negative = Quiet();
+  negative.accel_bias_walk = -1.0;
+  bad = SimulateImu(trace, {0.0, 0.0, 0.0}, negative, 1);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("accel_bias_walk"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace gaitopt::sim
