@@ -7,8 +7,9 @@
 // the gaits and of the two costs (the speed term from the true track in both), and how the true top 10 gaits
 // by cost rank under the IMU. --method chooses how S is made from the IMU: "spectral" (the product's,
 // SpectrumOfAcceleration), "acceleration" (S of |A| itself: each window scaled by one constant), "integrate"
-// (twice by the trapezoid rule, then the mocap cost's S) and "integrate-detrend" (the same after removing
-// the least-squares quadratic over the settled samples); docs/RESULTS.md "Cost from an IMU" compares them.
+// (twice by the trapezoid rule, then the mocap cost's S), "integrate-detrend" (the same after removing
+// the least-squares quadratic over the settled samples) and "integrate-highpass" (after a zero-phase
+// Butterworth high-pass at --highpass Hz); docs/RESULTS.md "Cost from an IMU" compares them.
 // Progress on stderr. Run with --help for the options.
 #include <CLI/CLI.hpp>
 
@@ -16,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <numbers>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -75,6 +77,7 @@ int main(int argc, char** argv) {
   int duty_steps = 13, sweep_steps = 12, offset_steps = 11;
   std::uint64_t seed = 1;
   std::string model_file, method = "spectral";
+  double highpass_hz = 0.5;
   gaitopt::sim::ImuNoise noise;
   gaitopt::CostSettings cost;
   CLI::App app{"imu_landscape: the IMU's height spectrum against the true height's over a grid of bound gaits on the "
@@ -93,7 +96,8 @@ int main(int argc, char** argv) {
   app.add_option("--bias-walk", noise.accel_bias_walk, "bias random walk, m/s^2/sqrt(s)");
   app.add_option("--attitude-offset", noise.attitude_offset_sd_rad, "attitude error held over a trial, rad");
   app.add_option("--attitude-noise", noise.attitude_noise_sd_rad, "attitude error per sample, rad");
-  app.add_option("--method", method, "spectral | acceleration | integrate | integrate-detrend (default spectral)");
+  app.add_option("--highpass", highpass_hz, "integrate-highpass: the cut-off, Hz (default 0.5)");
+  app.add_option("--method", method, "spectral | acceleration | integrate | integrate-detrend | integrate-highpass (default spectral)");
   CLI11_PARSE(app, argc, argv);
   const double decimation = imu_rate_hz / mocap_rate_hz;
   if (!(decimation >= 1.0) || std::abs(decimation - std::round(decimation)) > 1e-9) {
@@ -180,6 +184,33 @@ int main(int argc, char** argv) {
         height.z_m.push_back(z[k]);
         height.x_m.push_back(record->trace.x_m[k]);
         height.y_m.push_back(0.0);
+      }
+      if (method == "integrate-highpass") {
+        // A second-order Butterworth high-pass at highpass_hz run forwards and backwards (zero phase),
+        // after removing the mean and slope.
+        const double k = std::tan(std::numbers::pi * highpass_hz / imu_rate_hz), q = std::sqrt(2.0);
+        const double norm = 1.0 / (1.0 + k * q + k * k);
+        const double b0 = norm, b1 = -2.0 * norm, b2 = norm, a1 = 2.0 * (k * k - 1.0) * norm, a2 = (1.0 - k * q + k * k) * norm;
+        const auto pass = [&](std::vector<double>& x) {
+          double x1 = x[0], x2 = x[0], y1 = 0.0, y2 = 0.0;
+          for (double& value : x) {
+            const double y = b0 * value + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+            x2 = x1; x1 = value; y2 = y1; y1 = y;
+            value = y;
+          }
+        };
+        std::vector<double> filtered = z;
+        const double n = static_cast<double>(filtered.size());
+        double mt = 0.0, mz = 0.0;
+        for (std::size_t j = 0; j < filtered.size(); ++j) { mt += t_s[j] / n; mz += filtered[j] / n; }
+        double stz = 0.0, stt = 0.0;
+        for (std::size_t j = 0; j < filtered.size(); ++j) { stz += (t_s[j] - mt) * (filtered[j] - mz); stt += (t_s[j] - mt) * (t_s[j] - mt); }
+        for (std::size_t j = 0; j < filtered.size(); ++j) filtered[j] -= mz + stz / stt * (t_s[j] - mt);
+        pass(filtered);
+        std::reverse(filtered.begin(), filtered.end());
+        pass(filtered);
+        std::reverse(filtered.begin(), filtered.end());
+        for (std::size_t j = 0, r = 0; j < filtered.size(); j += stride, ++r) height.z_m[r] = filtered[j];
       }
       if (method == "integrate-detrend") {
         // Quadratic least squares on the samples at or after the settle time.
