@@ -1,18 +1,31 @@
 #include "idl/control_client.h"
 #include "gait/json_text.h"
 
+#include <chrono>
+#include <cstdio>
 #include <limits>
+#include <random>
 
 #include <unistd.h>
 
 #include <thread>
 
 namespace gaitopt::wire {
+namespace {
+
+// How long a request waits for its reply before it is sent again (ControlClient::Exchange).
+constexpr std::chrono::milliseconds kResendInterval{1000};
+
+}  // namespace
 
 std::string DefaultClientId(const std::string& prefix) {
   char host[256] = {};
   gethostname(host, sizeof(host) - 1);
-  return prefix + "-" + host + "-" + std::to_string(getpid());
+  // A random part as well: a pid is reused, and the server remembers its last reply to each client id.
+  std::random_device random;
+  char nonce[9];
+  std::snprintf(nonce, sizeof(nonce), "%08x", static_cast<unsigned>(random()));
+  return prefix + "-" + host + "-" + std::to_string(getpid()) + "-" + nonce;
 }
 
 ControlClient::ControlClient(const Participant& participant, std::string client_id)
@@ -63,7 +76,16 @@ Result<nlohmann::json> ControlClient::Exchange(Writer<Msg>& writer, const Msg& r
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   if (Status written = writer.Write(request); !written.ok()) return written;
+  // Seeing the server's reply writer does not mean it has seen our reader yet (discovery is not
+  // symmetric): a reply sent before then is lost. So the request goes again, with the same id, every
+  // kResendInterval without a reply; the server answers a repeated change from its memory instead of
+  // making it twice, and a query is simply answered again.
+  auto resend_at = std::chrono::steady_clock::now() + kResendInterval;
   while (std::chrono::steady_clock::now() < deadline) {
+    if (std::chrono::steady_clock::now() >= resend_at) {
+      if (Status written = writer.Write(request); !written.ok()) return written;
+      resend_at = std::chrono::steady_clock::now() + kResendInterval;
+    }
     waitset_.Wait(std::chrono::milliseconds(100));
     Result<std::vector<Received<ControlReplyMsg>>> replies = reader_.Take();
     if (!replies.ok()) return replies.status();

@@ -370,6 +370,16 @@ void Service::OnControl() {
 }
 
 void Service::Answer(const wire::ControlRequestMsg& request, bool admin) {
+  if (admin) {
+    const auto remembered = remembered_.find(request.client_id);
+    if (remembered != remembered_.end() && remembered->second.request_id == request.request_id &&
+        remembered->second.verb == request.verb &&
+        remembered->second.body_hash == std::hash<std::string>{}(request.body_json)) {
+      if (Status written = reply_writer_.Write(remembered->second.reply); !written.ok())
+        spdlog::error("reply to {}: {}", request.client_id, written.message());
+      return;
+    }
+  }
   // A change arriving on the query topic is refused: with DDS Security only the admin topic's
   // permissions say who may change the server's state.
   const Result<nlohmann::json> answer =
@@ -397,6 +407,17 @@ void Service::Answer(const wire::ControlRequestMsg& request, bool admin) {
   }
   if (Status written = reply_writer_.Write(reply); !written.ok())
     spdlog::error("reply to {}: {}", request.client_id, written.message());
+  if (admin && reply.body_json.size() + reply.error.size() <= kMaxRememberedReplyBytes) {
+    if (!remembered_.contains(request.client_id)) {
+      remembered_order_.push_back(request.client_id);
+      if (remembered_order_.size() > kMaxRememberedClients) {
+        remembered_.erase(remembered_order_.front());
+        remembered_order_.pop_front();
+      }
+    }
+    remembered_[request.client_id] = {request.request_id, request.verb, std::hash<std::string>{}(request.body_json),
+                                      std::move(reply)};
+  }
 }
 
 }  // namespace gaitopt::server

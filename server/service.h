@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <deque>
 #include <map>
 #include <memory>
 #include <set>
@@ -85,6 +86,19 @@ class Service {
   static constexpr std::size_t kMaxForgeriesRecorded = 4096;
   static constexpr std::size_t kMaxReplyBytes = std::size_t{40} << 20;  // under the configs' 48 MiB samples
   std::set<std::string> forgeries_seen_;
+  // The last reply to each of the most recent admin clients: a client that heard no reply (the reply writer
+  // had not yet discovered its reader) sends the same request again, and a change is not made twice. Replies
+  // larger than kMaxRememberedReplyBytes are not kept (admin replies are a study or less).
+  struct RememberedReply {
+    std::uint64_t request_id = 0;
+    std::string verb;
+    std::size_t body_hash = 0;  // of the request's body: a repeat is the same request, not just the same id
+    wire::ControlReplyMsg reply;
+  };
+  static constexpr std::size_t kMaxRememberedClients = 64;
+  static constexpr std::size_t kMaxRememberedReplyBytes = std::size_t{1} << 20;
+  std::map<std::string, RememberedReply> remembered_;
+  std::deque<std::string> remembered_order_;  // oldest first
   // Each connected agent's announced leg-speed limit, or why it was refused (AgentStatus).
   struct AnnouncedLimit {
     LegSpeedLimit limit;

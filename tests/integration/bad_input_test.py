@@ -55,6 +55,20 @@ def main(cluster):
         assert not reply["ok"] and "nested deeper than 64 levels" in reply["error"], reply
         assert reply["error_code"] == "invalid argument", reply
         assert cluster.server.poll() is None, f"the server died of a nested {verb}"
+    # A client that heard no reply sends its request again with the same id: the change is made once and
+    # every copy gets its reply.
+    repeated = os.path.join(cluster.dir, "repeated.json")
+    with open(repeated, "w") as f:
+        json.dump({"study": study_file("repeated", budget=3)}, f)
+    forged = subprocess.run([cluster.binary("tests/integration/forge_agent"), "--control", "study.create", "--body-file",
+                             repeated, "--repeat", "3"], env=cluster.env, capture_output=True, text=True, timeout=60)
+    assert forged.returncode == 0, f"a repeated study.create was not answered each time: {forged.stderr}"
+    replies = [json.loads(line) for line in forged.stdout.splitlines() if line.startswith("{")]
+    assert len(replies) == 3 and all(reply["ok"] for reply in replies), replies
+    assert len({reply["body"] for reply in replies}) == 1, "the copies got different answers"
+    names = [study["name"] for study in cluster.cli_json("study", "list")["studies"]]
+    assert names.count("repeated") == 1, names
+    before = cluster.query("SELECT * FROM studies")
     # Size: a 17 MB study file is refused by the command line before it is read, a 17 MB control body by the
     # server before it is parsed, and a 50 MB one (over the DDS configs' MaxSampleSize) never arrives.
     big = os.path.join(cluster.dir, "big.json")

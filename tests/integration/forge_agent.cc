@@ -18,6 +18,8 @@
 #include <numbers>
 #include <thread>
 
+#include <unistd.h>
+
 #include "idl/messages.h"
 #include "program/program.h"
 
@@ -119,7 +121,7 @@ bool SendAndAwaitAck(Forger& forger, const wire::TrialResultMsg& result, bool by
 
 // Sends one control request whose body is `body` as it is (not necessarily JSON) and prints the reply.
 int SendControl(const gaitopt::program::ProgramOptions& program, const std::string& verb, const std::string& body,
-                double timeout_s) {
+                double timeout_s, int repeat) {
   wire::Participant participant(program.domain_id, program.dds_config);
   wire::Writer<wire::ControlRequestMsg> requests(participant);
   wire::Reader<wire::ControlReplyMsg> replies(participant);
@@ -133,21 +135,28 @@ int SendControl(const gaitopt::program::ProgramOptions& program, const std::stri
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  const std::string client_id = "forger-control";
-  if (!requests.Write(wire::ControlRequestMsg{client_id, 1, verb, body}).ok()) return 1;
-  while (std::chrono::steady_clock::now() < deadline) {
-    waitset.Wait(std::chrono::milliseconds(100));
-    auto samples = replies.Take();
-    if (!samples.ok()) return 1;
-    for (const auto& sample : *samples)
-      if (sample.valid_data && sample.msg.client_id == client_id) {
-        std::cout << json{{"step", "control"}, {"ok", sample.msg.ok}, {"error", sample.msg.error},
-                          {"error_code", sample.msg.error_code}}
-                         .dump()
-                  << std::endl;
-        return 0;
-      }
+  // Its own id per process: the server takes a request with the last one's client id, id, verb and body for
+  // a repeat of it.
+  const std::string client_id = "forger-control-" + std::to_string(getpid());
+  // With --repeat the same request (same id) goes `repeat` times, as a client that heard no reply sends it.
+  int answered = 0;
+  for (int sent = 0; sent < repeat; ++sent) {
+    if (!requests.Write(wire::ControlRequestMsg{client_id, 1, verb, body}).ok()) return 1;
+    while (answered <= sent && std::chrono::steady_clock::now() < deadline) {
+      waitset.Wait(std::chrono::milliseconds(100));
+      auto samples = replies.Take();
+      if (!samples.ok()) return 1;
+      for (const auto& sample : *samples)
+        if (sample.valid_data && sample.msg.client_id == client_id) {
+          ++answered;
+          std::cout << json{{"step", "control"}, {"ok", sample.msg.ok}, {"error", sample.msg.error},
+                            {"error_code", sample.msg.error_code}, {"body", sample.msg.body_json}}
+                           .dump()
+                    << std::endl;
+        }
+    }
   }
+  if (answered >= repeat) return 0;
   std::cerr << "forge_agent: no reply to " << verb << "\n";
   return 1;
 }
@@ -185,10 +194,13 @@ int main(int argc, char** argv) {
   std::string study, agent_id = "forger";
   bool then_valid = false;
   double timeout_s = 20.0;
+  int repeat = 1;
   std::string control_verb, body_file, snoop;
   app.add_option("--study", study, "study to ask a trial of");
   app.add_option("--control", control_verb, "send one control request of this verb instead (with --body-file)");
   app.add_option("--body-file", body_file, "the control request's body, sent byte for byte");
+  app.add_option("--repeat", repeat, "send the control request this many times with the same request id")
+      ->check(CLI::Range(1, 100));
   app.add_option("--agent-id", agent_id, "the agent id to pose as");
   app.add_option("--snoop", snoop, "listen for this agent's assignments instead, and print the first");
   app.add_flag("--then-valid", then_valid, "after the forgeries, send a valid result and then the same again");
@@ -200,7 +212,7 @@ int main(int argc, char** argv) {
     std::ifstream file(body_file, std::ios::binary);
     std::stringstream body;
     body << file.rdbuf();
-    return SendControl(program, control_verb, body.str(), timeout_s);
+    return SendControl(program, control_verb, body.str(), timeout_s, repeat);
   }
   if (study.empty()) {
     std::cerr << "forge_agent: --study is required\n";
