@@ -13,7 +13,7 @@
 namespace gaitopt::wire {
 namespace {
 
-// How long a request waits for its reply before it is sent again (ControlClient::Exchange).
+// How long a request waits for its reply before it is first sent again (ControlClient::Exchange).
 constexpr std::chrono::milliseconds kResendInterval{1000};
 
 }  // namespace
@@ -77,14 +77,17 @@ Result<nlohmann::json> ControlClient::Exchange(Writer<Msg>& writer, const Msg& r
   }
   if (Status written = writer.Write(request); !written.ok()) return written;
   // Seeing the server's reply writer does not mean it has seen our reader yet (discovery is not
-  // symmetric): a reply sent before then is lost. So the request goes again, with the same id, every
-  // kResendInterval without a reply; the server answers a repeated change from its memory instead of
+  // symmetric): a reply sent before then is lost. So the request goes again, with the same id, after
+  // kResendInterval without a reply and then after twice as long each time (a large reply still on its way
+  // is not asked for again and again); the server answers a repeated change from its memory instead of
   // making it twice, and a query is simply answered again.
-  auto resend_at = std::chrono::steady_clock::now() + kResendInterval;
+  auto interval = kResendInterval;
+  auto resend_at = std::chrono::steady_clock::now() + interval;
   while (std::chrono::steady_clock::now() < deadline) {
     if (std::chrono::steady_clock::now() >= resend_at) {
       if (Status written = writer.Write(request); !written.ok()) return written;
-      resend_at = std::chrono::steady_clock::now() + kResendInterval;
+      interval *= 2;
+      resend_at = std::chrono::steady_clock::now() + interval;
     }
     waitset_.Wait(std::chrono::milliseconds(100));
     Result<std::vector<Received<ControlReplyMsg>>> replies = reader_.Take();

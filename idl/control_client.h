@@ -20,7 +20,8 @@ class ControlClient {
   // client_id must be unique among the domain's clients; DefaultClientId() gives "<prefix>-<host>-<pid>-<random>".
   ControlClient(const Participant& participant, std::string client_id);
   // Sends one request, on the query topic for a query verb and on the admin topic otherwise, and waits
-  // for the reply, sending it again (same request id) every second without one. Fails with the server's error, with PermissionDenied when this participant's DDS
+  // for the reply, sending it again (same request id) after 1 s without one, then
+  // after 2 s, 4 s, .... Fails with the server's error, with PermissionDenied when this participant's DDS
   // Security permissions do not let it publish on that topic, or when no server answers within the
   // timeout (the message says how to read a database file instead).
   Result<nlohmann::json> Ask(const std::string& verb, const nlohmann::json& body, std::chrono::milliseconds timeout);

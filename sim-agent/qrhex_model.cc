@@ -309,7 +309,7 @@ double QrhexModel::Advance(double until_s) {
     const double t_s = time_s();
     const bool sampling = next_sample_ < sample_count_ && next_sample_s_ <= t_s + params_.dt_s + 1e-12;
     const double prev_x = sampling ? body_x_m() : 0.0, prev_z = sampling ? body_z_m() : 0.0;
-    const double prev_pitch = pitch_rad();
+    const double prev_pitch = sampling ? pitch_rad() : 0.0;
     ComputeTargets(t_s, &targets);
     if (!StepOnce(targets)) break;
     if (sampling) RecordSamplesUpTo(prev_x, prev_z, prev_pitch);
