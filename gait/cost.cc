@@ -65,12 +65,19 @@ std::size_t FirstSettledIndex(const Trace& trace, double settle_s) {
   return static_cast<std::size_t>(first - trace.t_s.begin());
 }
 
-// Z = |FFT(z - mean z)| (eq. 2), bins 0..n/2; bin k lies at k * fs / n Hz. The mean is removed so the DC
-// bin does not dominate; the windows never reach bin 0 anyway because f < w.
-std::vector<double> MagnitudeSpectrum(const std::vector<double>& z_m, std::size_t first) {
+// Z = |FFT(taper * (z - mean z))| (eq. 2), bins 0..n/2; bin k lies at k * fs / n Hz. The mean is removed
+// so the DC bin does not dominate; the windows never reach bin 0 anyway because f < w. Eigen's FFT is
+// used rather than a hand-written transform; the Hann taper is four lines and no Debian C++ library
+// offers it on its own.
+std::vector<double> MagnitudeSpectrum(const std::vector<double>& z_m, std::size_t first, Taper taper) {
   std::vector<double> centred(z_m.begin() + static_cast<std::ptrdiff_t>(first), z_m.end());
   const double mean = std::accumulate(centred.begin(), centred.end(), 0.0) / static_cast<double>(centred.size());
   for (double& z : centred) z -= mean;
+  if (taper == Taper::kHann) {
+    const double n = static_cast<double>(centred.size());
+    for (std::size_t j = 0; j < centred.size(); ++j)
+      centred[j] *= 0.5 * (1.0 - std::cos(2.0 * std::numbers::pi * static_cast<double>(j) / n));
+  }
 
   Eigen::FFT<double> fft;
   fft.SetFlag(Eigen::FFT<double>::HalfSpectrum);
@@ -141,6 +148,14 @@ Result<double> MeanGroundSpeed(const Trace& trace, std::size_t first) {
 
 }  // namespace
 
+std::optional<Taper> TaperFromName(const std::string& name) {
+  if (name == "none") return Taper::kNone;
+  if (name == "hann") return Taper::kHann;
+  return std::nullopt;
+}
+
+const char* TaperName(Taper taper) { return taper == Taper::kHann ? "hann" : "none"; }
+
 bool CostSettings::Valid(double frequency_hz, std::string* why) const {
   if (!std::isfinite(alpha) || alpha < 0.0 || alpha > 1.0)
     return Fail(why, Message("alpha must be in [0, 1], got ", alpha));
@@ -168,7 +183,7 @@ Result<HeightSpectrum> SpectrumOfTrace(const Trace& trace, double frequency_hz, 
                                  " s, need at least ", kMinSettledSamples));
   }
   spectrum.bin_hz = trace.sample_rate_hz / static_cast<double>(settled);
-  spectrum.magnitude = MagnitudeSpectrum(trace.z_m, spectrum.first_settled);
+  spectrum.magnitude = MagnitudeSpectrum(trace.z_m, spectrum.first_settled, settings.taper);
   Result<std::vector<HarmonicWindow>> windows =
       HarmonicWindows(spectrum.magnitude, settled, trace.sample_rate_hz, frequency_hz, settings);
   if (!windows.ok()) return windows.status();
@@ -198,7 +213,7 @@ Result<HeightSpectrum> SpectrumOfAcceleration(const std::vector<double>& t_s, co
                                            settings.settle_s, " s, need at least ", kMinSettledSamples));
   }
   spectrum.bin_hz = sample_rate_hz / static_cast<double>(settled);
-  spectrum.magnitude = MagnitudeSpectrum(accel_z, spectrum.first_settled);
+  spectrum.magnitude = MagnitudeSpectrum(accel_z, spectrum.first_settled, settings.taper);
   spectrum.magnitude[0] = 0.0;
   for (std::size_t k = 1; k < spectrum.magnitude.size(); ++k) {
     const double omega = 2.0 * std::numbers::pi * static_cast<double>(k) * spectrum.bin_hz;

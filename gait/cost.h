@@ -1,6 +1,7 @@
 // The gait cost of the paper (eqs. 2-4) and specific resistance.
 //
-// Z = |FFT(z - mean z)| of the height samples after the settle time. For each harmonic n = 1..N of the
+// Z = |FFT(taper * (z - mean z))| of the height samples after the settle time (the taper is 1 unless
+// CostSettings::taper says otherwise). For each harmonic n = 1..N of the
 // driving frequency w (stopping where n*w + f passes Nyquist), the bins with frequency in
 // [n*w - f, n*w + f] contribute max(Z)/mean(Z); S is their sum. A window whose bins are all zero
 // contributes 1 (a flat spectrum: its maximum equals its mean). mu is the mean ground speed: the net
@@ -25,11 +26,23 @@
 
 namespace gaitopt {
 
+// What multiplies the settled, mean-removed height before its FFT. kNone is the paper's plain FFT (a
+// rectangular window): each window's mean then holds the leakage of the jump between the first and last
+// sample, so S depends on the height at the instants the trial starts and stops being scored. kHann is the
+// periodic Hann window w_j = (1 - cos(2 pi j / n)) / 2, j = 0..n-1 (scipy.signal.windows.hann(n, sym=False)),
+// which brings both ends to zero.
+enum class Taper { kNone, kHann };
+
+// "none" / "hann", and back; nullopt for any other name.
+std::optional<Taper> TaperFromName(const std::string& name);
+const char* TaperName(Taper taper);
+
 struct CostSettings {
   double alpha = 0.5;      // trade-off between speed (0) and harmonic structure (1), in [0, 1]
   int harmonics = 10;      // N, in [1, 50]
   double window_hz = 1.0;  // f, in (0, driving frequency)
   double settle_s = 2.0;   // samples before this time are ignored, in [0, duration)
+  Taper taper = Taper::kNone;
 
   // True when every field is in range for a gait at frequency_hz; otherwise *why names the field.
   bool Valid(double frequency_hz, std::string* why) const;

@@ -96,6 +96,12 @@ Result<Scored> SpectrumOfAnswer(const json& answer) {
   Result<double> harmonics = NumberAt(settings_json, "harmonics", "the cost settings");
   if (!harmonics.ok()) return harmonics.status();
   settings.harmonics = static_cast<int>(*harmonics);
+  // Written by every query since the taper became a setting; a trace JSON from before it is untapered.
+  if (const auto taper = settings_json.find("taper"); taper != settings_json.end()) {
+    const std::optional<Taper> known = taper->is_string() ? TaperFromName(taper->get<std::string>()) : std::nullopt;
+    if (!known) return Status::InvalidArgument("the cost settings' taper must be \"none\" or \"hann\", got " + taper->dump());
+    settings.taper = *known;
+  }
   Result<HeightSpectrum> spectrum = SpectrumOfTrace(*trace, *frequency, settings);
   if (!spectrum.ok()) return spectrum.status().Prefixed(TrialName(answer) + ": ");
   return Scored{std::move(spectrum).value(), *frequency};

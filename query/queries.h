@@ -48,7 +48,7 @@ Result<nlohmann::json> PosteriorJson(storage::ServerStore* store, const std::str
 Result<nlohmann::json> AgentsJson(storage::ServerStore* store, bool include_gone = false);
 // One trial's stored samples and what its plots need: {"study": name, "parameter_names": [space order],
 // "trial": trial, "gait": {frequency_hz, duty, sweep_rad, offset_rad, leg_phase_rad}, "cost_settings":
-// {alpha, harmonics, window_hz, settle_s}, "trace": {sample_rate_hz, samples, t_s, z_m, x_m, y_m}}.
+// {alpha, harmonics, window_hz, settle_s, taper}, "trace": {sample_rate_hz, samples, t_s, z_m, x_m, y_m}}.
 // NotFound for an unknown trial or one without a trace (not completed).
 Result<nlohmann::json> TraceJson(storage::ServerStore* store, std::int64_t trial_id);
 // One trial without its samples (any state): {"study", "parameter_names", "trial", "has_trace"}.

@@ -390,7 +390,8 @@ std::string StudyToJson(const StudyConfig& config) {
                    {"settle_s", config.trial.settle_s},
                    {"lease_grace_s", config.trial.lease_grace_s},
                    {"max_late_feedback_fraction", config.trial.max_late_feedback_fraction}};
-  root["cost"] = {{"alpha", config.cost.alpha}, {"harmonics", config.cost.harmonics}, {"window_hz", config.cost.window_hz}};
+  root["cost"] = {{"alpha", config.cost.alpha}, {"harmonics", config.cost.harmonics}, {"window_hz", config.cost.window_hz},
+                  {"taper", TaperName(config.cost.taper)}};
   if (config.noise_sd > 0.0) root["cost"]["noise_sd"] = config.noise_sd;
   if (config.prior_study) root["prior"] = {{"study", *config.prior_study}};
   return root.dump();

@@ -81,7 +81,7 @@ nlohmann::json LoadGolden() {
 TEST(CostGolden, MatchesIndependentNumpyReference) {
   const nlohmann::json golden = LoadGolden();
   ASSERT_TRUE(golden.is_object()) << "cannot read " << GAITOPT_GOLDEN_DIR << "/cost_golden.json";
-  ASSERT_GE(golden["cases"].size(), 8u);
+  ASSERT_GE(golden["cases"].size(), 10u);
 
   double worst = 0.0;
   for (const nlohmann::json& golden_case : golden["cases"]) {
@@ -100,6 +100,9 @@ TEST(CostGolden, MatchesIndependentNumpyReference) {
     settings.harmonics = json_settings["harmonics"].get<int>();
     settings.window_hz = json_settings["window_hz"].get<double>();
     settings.settle_s = json_settings["settle_s"].get<double>();
+    const std::optional<Taper> taper = TaperFromName(json_settings["taper"].get<std::string>());
+    ASSERT_TRUE(taper.has_value());
+    settings.taper = *taper;
 
     const Result<GaitMetrics> metrics = ScoreTrace(trace, golden_case["frequency_hz"].get<double>(), settings);
     ASSERT_TRUE(metrics.ok()) << metrics.message();
@@ -120,6 +123,41 @@ TEST(CostGolden, MatchesIndependentNumpyReference) {
 }
 
 // --- Harmonic score (eq. 2) -----------------------------------------------------------------------------
+
+// The plain FFT sees the jump between a trace's first and last settled sample: a height that drifts slowly
+// under the same bound fills every window's mean with that jump's leakage. The Hann taper brings both ends
+// to zero, so S stays a measure of the harmonics. Drifts of 3-10 mm/s (8-28 cm over the trace) cost the
+// plain S 10-35 % and the tapered S under 1 %.
+TEST(HarmonicScore, HannTaperIgnoresASlowDriftOfTheHeight) {
+  const auto bound = [](double drift_mps) {
+    return [drift_mps](double t) {
+      double z = 0.12 + drift_mps * t;
+      for (int n = 1; n <= 4; ++n) z += (0.02 / n) * std::sin(2.0 * std::numbers::pi * n * 3.4 * t + n);
+      return z;
+    };
+  };
+  const auto score = [&](double drift_mps, Taper taper) {
+    CostSettings settings;
+    settings.taper = taper;
+    const Result<GaitMetrics> metrics = ScoreTrace(MakeTrace(100.0, 3000, bound(drift_mps)), 3.4, settings);
+    EXPECT_TRUE(metrics.ok()) << metrics.message();
+    return metrics.ok() ? metrics->harmonic_score : 0.0;
+  };
+  const double plain = score(0.0, Taper::kNone), hann = score(0.0, Taper::kHann);
+  for (double drift : {0.003, 0.006, 0.01}) {
+    SCOPED_TRACE(drift);
+    std::cout << "drift " << drift << " m/s: plain S " << score(drift, Taper::kNone) << " of " << plain << ", hann S "
+              << score(drift, Taper::kHann) << " of " << hann << "\n";
+    EXPECT_LT(score(drift, Taper::kNone), 0.92 * plain);
+    EXPECT_NEAR(score(drift, Taper::kHann), hann, 0.01 * hann);
+  }
+}
+
+TEST(CostSettings, TaperNamesRoundTrip) {
+  for (Taper taper : {Taper::kNone, Taper::kHann}) EXPECT_EQ(TaperFromName(TaperName(taper)), taper);
+  EXPECT_FALSE(TaperFromName("hamming").has_value());
+  EXPECT_FALSE(TaperFromName("").has_value());
+}
 
 TEST(HarmonicScore, PeaksAtDrivingFrequencyScoreHigherThanNoise) {
   const CostSettings settings;

@@ -4,7 +4,8 @@
 Builds a handful of deterministic synthetic trial traces and scores them with an independent numpy
 reference written straight from the definition:
 
-    Z = |rfft(z - mean z)| of the height samples with t_s >= settle_s, bin k at k * fs / n Hz
+    Z = |rfft(w * (z - mean z))| of the height samples with t_s >= settle_s, bin k at k * fs / n Hz, where w
+        is 1 (taper "none") or scipy.signal.windows.hann(n, sym=False) (taper "hann")
     S = sum over harmonics n = 1..N, stopping once n*w + f > fs/2, of max(Z) / mean(Z) over the bins whose
         frequency lies in [n*w - f, n*w + f]; a window of zeros contributes 1
     mu = |(x, y)[last] - (x, y)[first settled]| / (t[last] - t[first settled])
@@ -21,6 +22,7 @@ import pathlib
 import sys
 
 import numpy as np
+from scipy.signal import windows
 
 SEED = 20240611
 OUTPUT = pathlib.Path(__file__).resolve().parent / "cost_golden.json"
@@ -40,7 +42,8 @@ def reference_score(trace, frequency_hz, settings):
     first = int(np.flatnonzero(t >= settings["settle_s"])[0])
     settled = z[first:]
     n = settled.size
-    spectrum = np.abs(np.fft.rfft(settled - settled.mean()))
+    taper = windows.hann(n, sym=False) if settings["taper"] == "hann" else np.ones(n)
+    spectrum = np.abs(np.fft.rfft(taper * (settled - settled.mean())))
     bin_hz = np.arange(spectrum.size) * fs / n
 
     contributions = []
@@ -92,7 +95,7 @@ def make_case(name, description, sample_rate_hz, t, z, x, y, frequency_hz, setti
         "x_m": x.tolist(),
         "y_m": y.tolist(),
     }
-    settings = {**{"alpha": 0.5, "harmonics": 10, "window_hz": 1.0, "settle_s": 2.0}, **settings}
+    settings = {**{"alpha": 0.5, "harmonics": 10, "window_hz": 1.0, "settle_s": 2.0, "taper": "none"}, **settings}
     return {
         "name": name,
         "description": description,
@@ -170,6 +173,23 @@ def build_cases(rng):
     y = -0.07 * t + rng.normal(0, 5e-4, t.shape)
     cases.append(make_case("backwards_offgrid_settle", "alpha 0 (speed only), moving backwards, settle between samples",
                            fs, t, z, x, y, w, {"alpha": 0.0, "window_hz": 0.9, "settle_s": 1.234}))
+
+    # Hann taper: a gait whose height also drifts, so the plain FFT's end jump would fill the windows.
+    fs, w = 100.0, 3.4
+    t = times(fs, 3013)
+    z = gait_height(t, w, [0.02, 0.008, 0.005, 0.003], rng, 0.002) + 0.004 * t
+    x = 0.3 * t + rng.normal(0, 5e-4, t.shape)
+    y = rng.normal(0, 5e-4, t.shape)
+    cases.append(make_case("hann_drifting_height", "Hann taper, height drifting 4 mm/s under a 3.4 Hz bound",
+                           fs, t, z, x, y, w, {"taper": "hann"}))
+
+    fs, w = 120.0, 2.7
+    t = times(fs, 2417)
+    z = gait_height(t, w, [0.015, 0.006, 0.002], rng, 0.003)
+    x = 0.2 * t + rng.normal(0, 5e-4, t.shape)
+    y = rng.normal(0, 5e-4, t.shape)
+    cases.append(make_case("hann_odd_offgrid_settle", "Hann taper, odd length, settle between samples",
+                           fs, t, z, x, y, w, {"taper": "hann", "window_hz": 0.75, "settle_s": 1.234}))
 
     return cases
 

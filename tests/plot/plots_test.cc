@@ -126,6 +126,24 @@ TEST(FftFigure, ShadesEachHarmonicWindowAndScoresIt) {
   EXPECT_NEAR(line.x[static_cast<std::size_t>(peak)], 3.0, 0.2);
 }
 
+// The figure plots the spectrum the study scored: with the Hann taper, a sine of 3.05 Hz (between bins of
+// a 9 s trace less its settle second) leaks far less into the bins a hertz away than the plain FFT shows.
+TEST(FftFigure, PlotsTheSpectrumWithTheStudysTaper) {
+  json plain = TraceAnswer(3.05, 9.0), hann = plain;
+  hann["cost_settings"]["taper"] = "hann";
+  Result<Figure> plain_figure = FftFigure(plain), hann_figure = FftFigure(hann);
+  ASSERT_TRUE(plain_figure.ok()) << plain_figure.message();
+  ASSERT_TRUE(hann_figure.ok()) << hann_figure.message();
+  const auto at = [](const Figure& figure, double hz) {
+    const Line& line = figure.panels.at(0).lines.at(0);
+    const auto k = std::min_element(line.x.begin(), line.x.end(), [&](double a, double b) { return std::abs(a - hz) < std::abs(b - hz); });
+    return line.y[static_cast<std::size_t>(k - line.x.begin())];
+  };
+  EXPECT_LT(at(*hann_figure, 2.0) / at(*hann_figure, 3.0), 0.1 * at(*plain_figure, 2.0) / at(*plain_figure, 3.0));
+  hann["cost_settings"]["taper"] = "hamming";
+  EXPECT_NE(FftFigure(hann).message().find("taper must be \"none\" or \"hann\""), std::string::npos);
+}
+
 TEST(RegretFigure, PlotsPerTrialAndCumulativeRegret) {
   const json regret = {{"study", "s"},
                        {"reference", {{"kind", "best-mean"}, {"cost", -10.0}}},

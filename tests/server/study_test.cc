@@ -94,6 +94,7 @@ void ExpectSameConfig(const StudyConfig& a, const StudyConfig& b) {
   EXPECT_EQ(a.cost.harmonics, b.cost.harmonics);
   EXPECT_EQ(a.cost.window_hz, b.cost.window_hz);
   EXPECT_EQ(a.cost.settle_s, b.cost.settle_s);
+  EXPECT_EQ(a.cost.taper, b.cost.taper);
   EXPECT_EQ(a.prior_study, b.prior_study);
 }
 
@@ -153,6 +154,7 @@ TEST(ParseStudy, OmittedSectionsGetTheDocumentedDefaults) {
   EXPECT_EQ(config.cost.alpha, cost.alpha);
   EXPECT_EQ(config.cost.harmonics, cost.harmonics);
   EXPECT_EQ(config.cost.window_hz, cost.window_hz);
+  EXPECT_EQ(config.cost.taper, Taper::kNone);  // the paper's plain FFT
   EXPECT_EQ(config.gait.frequency_hz, gait.frequency_hz);
   EXPECT_EQ(config.gait.leg_phase_rad, gait.leg_phase_rad);
 }
@@ -298,6 +300,17 @@ TEST(ParseStudy, RefusesAWindowNotBelowTheDrivingFrequency) {
   searched["space"].push_back({{"name", "frequency_hz"}, {"lower", 2.0}, {"upper", 5.0}, {"steps", 4}});
   searched["cost"]["window_hz"] = 2.5;
   EXPECT_TRUE(RefusedWith(searched, "cost.window_hz", "must be in (0, 2), got 2.5"));
+}
+
+TEST(ParseStudy, ReadsTheCostTaperAndRefusesOthersByName) {
+  const StudyConfig hann = MustParse(With(ExampleStudy(), [](json& s) { s["cost"]["taper"] = "hann"; }));
+  EXPECT_EQ(hann.cost.taper, Taper::kHann);
+  // The normalised file names the taper, so a stored study keeps the cost it was created with.
+  EXPECT_EQ(json::parse(StudyToJson(hann))["cost"]["taper"], "hann");
+  EXPECT_EQ(MustParse(json::parse(StudyToJson(hann))).cost.taper, Taper::kHann);
+  EXPECT_TRUE(RefusedWith(With(ExampleStudy(), [](json& s) { s["cost"]["taper"] = "hamming"; }), "cost.taper",
+                          "must be one of none, hann; got 'hamming'"));
+  EXPECT_TRUE(RefusedWith(With(ExampleStudy(), [](json& s) { s["cost"]["taper"] = 1; }), "cost.taper", "must be a string"));
 }
 
 TEST(ParseStudy, RefusesARandomStudyWithoutBudget) {
