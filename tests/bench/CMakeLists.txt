@@ -39,6 +39,9 @@ add_executable(compare
 )
 target_link_libraries(compare PRIVATE gaitopt_server_core gaitopt_sim_model gaitopt_paired_stats gaitopt_json gaitopt_plot
                       CLI11::CLI11 nlohmann_json::nlohmann_json)
+# Its trials scored from a simulated IMU stay paired with capture-only ones.
+gaitopt_cc_test(NAME bench_trials_test SRCS bench_trials_test.cc bench_trials.cc DEPS gaitopt_server_core gaitopt_sim_model
+                nlohmann_json::nlohmann_json)
 
 # The bo_suite benchmark (tests/bench/bo_suite.py): an agent answering trials from a known noisy test
 # function, so ucl runs through the real server over DDS. Its --quick run is a smoke test of the path.

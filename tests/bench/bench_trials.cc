@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <thread>
@@ -11,14 +12,70 @@
 
 namespace gaitopt::bench {
 
+namespace {
+
+// RealityGap::RunTrial with the model recorded at imu.rate_hz: the capture is made from the samples at the
+// capture rate's instants (the model's steps do not depend on its recording rate), and *imu_cost is the
+// trial's cost with S from its simulated IMU (nullopt if that cannot be scored).
+Result<sim::TrialRecord> RunImuTrial(const gaitopt::StudyConfig& config, const sim::TrialSpec& spec,
+                                     const sim::ModelParams& base, sim::RealityGap& gap, const ImuScoring& imu,
+                                     std::uint64_t imu_seed, std::optional<double>* imu_cost) {
+  const sim::TrialPerturbation perturbation = gap.NextTrial(base);
+  const sim::ModelParams params = sim::RealityGap::Apply(base, perturbation);
+  if (std::string why; !params.Valid(&why)) return Status::InvalidArgument("reality gap: perturbed model: " + why);
+  const sim::TrialSpec capture = gap.CaptureSpec(spec);
+  const double ratio = imu.rate_hz / capture.sample_rate_hz;
+  const auto stride = static_cast<std::size_t>(std::llround(ratio));
+  if (stride < 1 || std::abs(ratio - static_cast<double>(stride)) > 1e-9)
+    return Status::InvalidArgument("IMU rate must be a whole multiple of the capture rate");
+  sim::TrialSpec fine = capture;
+  fine.sample_rate_hz = imu.rate_hz;
+  sim::QrhexModel model(params);
+  if (Status started = model.Start(fine, perturbation.start_offset_rad); !started.ok()) return started;
+  model.Advance(spec.duration_s);
+  Result<sim::TrialRecord> record = model.Finish();
+  if (!record.ok()) return record;
+  const Trace centre = record->trace;  // the true centre at the IMU's rate
+  Trace& coarse = record->trace;
+  coarse = Trace{};
+  coarse.sample_rate_hz = capture.sample_rate_hz;
+  for (std::size_t k = 0; k < centre.t_s.size(); k += stride) {
+    coarse.t_s.push_back(centre.t_s[k]);
+    coarse.x_m.push_back(centre.x_m[k]);
+    coarse.y_m.push_back(centre.y_m[k]);
+    coarse.z_m.push_back(centre.z_m[k]);
+  }
+  record->trace = gap.FinishTrial(*record, spec);
+
+  Result<std::vector<sim::ImuSample>> readings = sim::SimulateImu(centre, record->pitch_rad, imu.noise, imu_seed);
+  if (!readings.ok()) return record;
+  Result<std::vector<double>> accel = sim::VerticalAccelerations(*readings);
+  Result<GaitMetrics> captured = ScoreTrace(record->trace, spec.gait.frequency_hz, config.cost);
+  if (!accel.ok() || !captured.ok()) return record;
+  std::vector<double> t_s;
+  t_s.reserve(readings->size());
+  for (const sim::ImuSample& reading : *readings) t_s.push_back(reading.t_s);
+  Result<double> score = HarmonicScoreOfAcceleration(t_s, *accel, imu.rate_hz, spec.gait.frequency_hz, config.cost);
+  if (!score.ok()) return record;
+  *imu_cost = -((1.0 - config.cost.alpha) * captured->speed_mps + config.cost.alpha * *score);
+  return record;
+}
+
+}  // namespace
+
 Trial RunTrial(const gaitopt::StudyConfig& config, const gaitopt::Point& point, const sim::ModelParams& params,
-               sim::RealityGap* gap) {
+               sim::RealityGap* gap, const ImuScoring* imu, std::uint64_t imu_seed) {
   const sim::TrialSpec spec{config.GaitAt(point), config.trial.duration_s, config.trial.sample_rate_hz};
-  Result<sim::TrialRecord> record = gap ? gap->RunTrial(params, spec) : sim::QrhexModel(params).Run(spec);
-  Trial trial{point, std::nullopt, std::nullopt};
+  Trial trial{point, std::nullopt, std::nullopt, std::nullopt};
+  Result<sim::TrialRecord> record = gap && imu ? RunImuTrial(config, spec, params, *gap, *imu, imu_seed, &trial.imu_cost)
+                                    : gap      ? gap->RunTrial(params, spec)
+                                               : sim::QrhexModel(params).Run(spec);
   if (!record.ok()) return trial;
   Result<GaitMetrics> metrics = ScoreTrace(record->trace, spec.gait.frequency_hz, config.cost);
-  if (!metrics.ok()) return trial;
+  if (!metrics.ok() || (imu && gap && !trial.imu_cost)) {
+    trial.imu_cost.reset();
+    return trial;
+  }
   trial.cost = metrics->cost;
   trial.specific_resistance = SpecificResistance(record->energy_j, record->mass_kg, DistanceTravelled(record->trace));
   return trial;

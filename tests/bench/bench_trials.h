@@ -15,6 +15,7 @@
 
 #include "server/optimizer.h"
 #include "study/study.h"
+#include "sim-agent/imu_model.h"
 #include "sim-agent/qrhex_model.h"
 #include "sim-agent/reality_gap.h"
 
@@ -23,14 +24,28 @@ namespace gaitopt::bench {
 // One completed (or failed) trial.
 struct Trial {
   gaitopt::Point point;
-  std::optional<double> cost;                 // nullopt: the trial failed (diverged or unscorable)
+  std::optional<double> cost;                 // from motion capture; nullopt: the trial failed (diverged or unscorable)
   std::optional<double> specific_resistance;  // nullopt: failed or under 1 cm travelled
+  std::optional<double> imu_cost;             // the same trial scored from its simulated IMU (ImuScoring), if asked
+  // What the optimiser is told: the IMU's cost when the trial was scored from it, else the capture's.
+  std::optional<double> told_cost() const { return imu_cost ? imu_cost : cost; }
+};
+
+// A trial scored from an on-board IMU as well: the model is recorded at rate_hz (a whole multiple of the
+// capture rate; the capture is made from every (rate_hz / capture rate)-th sample, so it is the one a
+// capture-only trial gets), the IMU is simulated with `noise` (sim-agent/imu_model.h), and S comes from its
+// vertical acceleration (HarmonicScoreOfAcceleration) with the study's cost settings. The speed term is
+// the capture's: the net distance over the time, as an operator's timed distance would give it.
+struct ImuScoring {
+  double rate_hz = 500.0;
+  sim::ImuNoise noise;
 };
 
 // Runs the study's gait at point on params (on the robot `gap` when not null, which it advances: battery,
-// friction, jitter and motion-capture draws, motor heating) and scores it with the study's cost.
+// friction, jitter and motion-capture draws, motor heating) and scores it with the study's cost. With imu
+// (which needs gap) the trial is also scored from its IMU, whose noise is drawn from imu_seed.
 Trial RunTrial(const gaitopt::StudyConfig& config, const gaitopt::Point& point, const sim::ModelParams& params,
-               sim::RealityGap* gap);
+               sim::RealityGap* gap, const ImuScoring* imu = nullptr, std::uint64_t imu_seed = 0);
 
 // The gaits in order, one trial each, on one fresh robot (gap with gap.seed = robot_seed): the motors heat
 // from trial to trial as in an epoch.
@@ -46,6 +61,7 @@ enum SeedStream : std::uint64_t {
   kReferenceRemeasureRobot = 5,
   kReferenceShuffle = 6,  // the order in which the reference's trials are spread over its robots
   kOptimizer = 7,         // per method and epoch, see OptimizerSeed
+  kImuNoise = 8,          // per epoch robot and trial: the simulated IMU's noise
 };
 
 // splitmix64 of a mix of the inputs: independent seeds for each (stream, index) of a base seed.

@@ -148,10 +148,13 @@ void RunEpoch(const StudyConfig& config, gaitopt::server::Optimizer& optimizer, 
       point = EndGait(optimizer);
       if (point->empty()) break;
     }
-    Trial trial = gaitopt::bench::RunTrial(config, *point, physical, &robot);
+    const bool imu = settings.height_source == "imu";
+    const std::uint64_t imu_seed =
+        gaitopt::bench::DeriveSeed(options.seed, gaitopt::bench::kImuNoise, static_cast<std::uint64_t>(epoch->log.size()));
+    Trial trial = gaitopt::bench::RunTrial(config, *point, physical, &robot, imu ? &settings.imu : nullptr, imu_seed);
     if (!epoch->stopped_early) {
-      if (trial.cost) optimizer.Tell(*point, *trial.cost);
-      if (!trial.cost) optimizer.TellFailed(*point);
+      if (trial.told_cost()) optimizer.Tell(*point, *trial.told_cost());
+      if (!trial.told_cost()) optimizer.TellFailed(*point);
     }
     completed += trial.cost ? 1 : 0;
     epoch->failures += trial.cost ? 0 : 1;
@@ -296,6 +299,11 @@ Json OutputJson(int argc, char** argv, const Settings& settings, const StudyConf
             {"reference_best", settings.reference.best},
             {"reference_trials", settings.reference.remeasure_trials},
             {"reality_gap", gaitopt::bench::RealityGapJson(settings.gap)},
+            {"height_source", settings.height_source},
+            {"imu", {{"rate_hz", settings.imu.rate_hz}, {"accel_noise_density", settings.imu.noise.accel_noise_density},
+                     {"accel_bias_sd", settings.imu.noise.accel_bias_sd}, {"accel_bias_walk", settings.imu.noise.accel_bias_walk},
+                     {"attitude_offset_sd_rad", settings.imu.noise.attitude_offset_sd_rad},
+                     {"attitude_noise_sd_rad", settings.imu.noise.attitude_noise_sd_rad}}},
             {"prior_arms", arms},
             {"prior_failed", prior_failed},
             {"crude_model", Json::parse(gaitopt::sim::ModelToJson(crude))},
@@ -441,6 +449,15 @@ int main(int argc, char** argv) {
   }
   if (std::string why; !settings.gap.Valid(&why)) {
     std::cerr << "compare: --gap-*: " << why << "\n";
+    return 2;
+  }
+  if (std::string why; !settings.imu.noise.Valid(&why)) {
+    std::cerr << "compare: --imu-*: " << why << "\n";
+    return 2;
+  }
+  if (const double ratio = settings.imu.rate_hz / settings.gap.mocap_rate_hz;
+      !(ratio >= 1.0) || std::abs(ratio - std::round(ratio)) > 1e-9) {
+    std::cerr << "compare: --imu-rate must be a whole multiple of --gap-mocap-rate\n";
     return 2;
   }
   const auto started = std::chrono::steady_clock::now();

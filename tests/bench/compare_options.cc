@@ -70,6 +70,23 @@ void AddOptions(CLI::App& app, Settings& settings) {
                  "perturbed, battery 1 cm forward)");
   app.add_option("--settings", settings.algorithm_settings,
                  "METHOD=JSON: extra \"algorithm\" settings of a method, e.g. --settings 'ucl={\"refit_every\": 5}'");
+  app.add_option("--height-source", settings.height_source,
+                 "mocap: the optimisers are told each trial's motion-capture cost; imu: its cost with S from the "
+                 "robot's simulated IMU (regret, references and validations stay on motion capture)")
+      ->default_val(settings.height_source)
+      ->check(CLI::IsMember({"mocap", "imu"}));
+  app.add_option("--imu-rate", settings.imu.rate_hz, "imu: IMU sample rate, Hz, a whole multiple of --gap-mocap-rate")
+      ->default_val(settings.imu.rate_hz);
+  app.add_option("--imu-noise-density", settings.imu.noise.accel_noise_density, "imu: accelerometer white noise, m/s^2/sqrt(Hz)")
+      ->default_val(settings.imu.noise.accel_noise_density);
+  app.add_option("--imu-bias-sd", settings.imu.noise.accel_bias_sd, "imu: turn-on bias per axis, m/s^2")
+      ->default_val(settings.imu.noise.accel_bias_sd);
+  app.add_option("--imu-bias-walk", settings.imu.noise.accel_bias_walk, "imu: bias random walk, m/s^2/sqrt(s)")
+      ->default_val(settings.imu.noise.accel_bias_walk);
+  app.add_option("--imu-attitude-offset", settings.imu.noise.attitude_offset_sd_rad, "imu: attitude error held over a trial, rad")
+      ->default_val(settings.imu.noise.attitude_offset_sd_rad);
+  app.add_option("--imu-attitude-noise", settings.imu.noise.attitude_noise_sd_rad, "imu: attitude error per sample, rad")
+      ->default_val(settings.imu.noise.attitude_noise_sd_rad);
   app.add_option("--svg", settings.svg_path, "SVG of cumulative regret")->default_val(settings.svg_path);
   app.add_option("--json", settings.json_path, "write every number as JSON to this file");
 }

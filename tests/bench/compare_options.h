@@ -10,6 +10,7 @@
 
 #include "sim-agent/qrhex_model.h"
 #include "sim-agent/reality_gap.h"
+#include "tests/bench/bench_trials.h"
 #include "tests/bench/compare_report.h"
 #include "tests/bench/reference.h"
 
@@ -27,6 +28,8 @@ struct Settings {
   std::vector<std::string> methods = {"ucl", "nelder-mead", "annealing"};
   std::string study_file, crude_model_file, physical_model_file;
   std::vector<std::string> algorithm_settings;  // "METHOD=JSON": a JSON object merged into "algorithm"
+  std::string height_source = "mocap";  // "imu": the optimisers are told each trial's cost from its IMU
+  ImuScoring imu;
   std::string svg_path = "regret.svg";
   std::string json_path, reference_cache;
 };

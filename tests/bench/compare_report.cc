@@ -32,11 +32,20 @@ Json OptionalJson(const std::optional<double>& value) { return value ? Json(*val
 
 Json TrialsJson(const gaitopt::StudyConfig& config, const std::vector<Trial>& log) {
   Json trials = Json::array();
-  for (const Trial& trial : log)
+  for (const Trial& trial : log) {
     trials.push_back({{"gait", PointJson(config, trial.point)},
                       {"cost", OptionalJson(trial.cost)},
                       {"specific_resistance", OptionalJson(trial.specific_resistance)}});
+    if (trial.imu_cost) trials.back()["imu_cost"] = *trial.imu_cost;
+  }
   return trials;
+}
+
+// The capture costs of a validation session (null for a failed trial).
+Json CostsJson(const std::vector<Trial>& session) {
+  Json costs = Json::array();
+  for (const Trial& trial : session) costs.push_back(OptionalJson(trial.cost));
+  return costs;
 }
 
 Json EpochJson(const gaitopt::StudyConfig& config, const Epoch& epoch) {
@@ -48,6 +57,7 @@ Json EpochJson(const gaitopt::StudyConfig& config, const Epoch& epoch) {
               {"end_gait", PointJson(config, epoch.end_gait)},
               {"sr_start", OptionalJson(MeanSpecificResistance(epoch.start_validation))},
               {"sr_end", OptionalJson(MeanSpecificResistance(epoch.end_validation))},
+              {"end_validation_costs", CostsJson(epoch.end_validation)},
               {"failures", epoch.failures},
               {"stopped_early", epoch.stopped_early}};
   if (!epoch.hyperparameters_json.empty()) out["ucl_hyperparameters"] = Json::parse(epoch.hyperparameters_json);

@@ -9,7 +9,10 @@
 // SpectrumOfAcceleration), "acceleration" (S of |A| itself: each window scaled by one constant), "integrate"
 // (twice by the trapezoid rule, then the mocap cost's S), "integrate-detrend" (the same after removing
 // the least-squares quadratic over the settled samples) and "integrate-highpass" (after a zero-phase
-// Butterworth high-pass at --highpass Hz); docs/RESULTS.md "Cost from an IMU" compares them.
+// Butterworth high-pass at --highpass Hz), "ends-true" (spectral plus the plain FFT's wrap-around terms
+// from the true heights at the window's ends, which no IMU gives: what those ends decide) and "shortened"
+// (no IMU: the true height's S on the trial stopped --shorten s early, against the whole trial's). --taper
+// hann scores both S with the cost's Hann taper; docs/RESULTS.md "Cost from an IMU" compares them.
 // Progress on stderr. Run with --help for the options.
 #include <CLI/CLI.hpp>
 
@@ -23,6 +26,8 @@
 #include <vector>
 
 #include <Eigen/Dense>
+#include <unsupported/Eigen/FFT>
+#include <complex>
 #include <nlohmann/json.hpp>
 
 #include "gait/buehler_clock.h"
@@ -77,7 +82,7 @@ int main(int argc, char** argv) {
   int duty_steps = 13, sweep_steps = 12, offset_steps = 11;
   std::uint64_t seed = 1;
   std::string model_file, method = "spectral";
-  double highpass_hz = 0.5;
+  double highpass_hz = 0.5, shorten_s = 0.1;
   gaitopt::sim::ImuNoise noise;
   gaitopt::CostSettings cost;
   CLI::App app{"imu_landscape: the IMU's height spectrum against the true height's over a grid of bound gaits on the "
@@ -97,8 +102,19 @@ int main(int argc, char** argv) {
   app.add_option("--attitude-offset", noise.attitude_offset_sd_rad, "attitude error held over a trial, rad");
   app.add_option("--attitude-noise", noise.attitude_noise_sd_rad, "attitude error per sample, rad");
   app.add_option("--highpass", highpass_hz, "integrate-highpass: the cut-off, Hz (default 0.5)");
-  app.add_option("--method", method, "spectral | acceleration | integrate | integrate-detrend | integrate-highpass (default spectral)");
+  app.add_option("--method", method,
+                 "spectral | acceleration | integrate | integrate-detrend | integrate-highpass | ends-true | shortened "
+                 "(default spectral)");
+  app.add_option("--shorten", shorten_s, "shortened: seconds cut from the end of the trial (default 0.1)");
+  std::string taper = "none";
+  app.add_option("--taper", taper, "cost taper of both S: none (the paper's plain FFT) | hann (default none)");
   CLI11_PARSE(app, argc, argv);
+  if (auto known = gaitopt::TaperFromName(taper)) {
+    cost.taper = *known;
+  } else {
+    std::cerr << "imu_landscape: --taper must be none or hann, got '" << taper << "'\n";
+    return 2;
+  }
   const double decimation = imu_rate_hz / mocap_rate_hz;
   if (!(decimation >= 1.0) || std::abs(decimation - std::round(decimation)) > 1e-9) {
     std::cerr << "imu_landscape: --imu-rate must be a whole multiple of --mocap-rate\n";
@@ -166,6 +182,61 @@ int main(int argc, char** argv) {
         score = sum;
       } else {
         score = spectrum.status();
+      }
+    } else if (method == "shortened") {
+      // The true height's own S on the same trial stopped --shorten s earlier: how much S depends on where
+      // a trial stops (no IMU involved).
+      gaitopt::Trace cut = mocap;
+      const auto drop = static_cast<std::size_t>(std::lround(shorten_s * mocap_rate_hz));
+      const std::size_t keep = cut.t_s.size() > drop ? cut.t_s.size() - drop : 0;
+      for (auto* samples : {&cut.t_s, &cut.x_m, &cut.y_m, &cut.z_m}) samples->resize(keep);
+      auto scored = gaitopt::ScoreTrace(cut, frequency_hz, cost);
+      score = scored.ok() ? gaitopt::Result<double>(scored->harmonic_score) : gaitopt::Result<double>(scored.status());
+    } else if (accel.ok() && method == "ends-true") {
+      // The plain FFT of the height from the acceleration and the heights at the window's ends. With c the
+      // circular second difference of the n settled height samples, FFT(c)_k = -4 sin^2(theta_k / 2) Z_k
+      // (theta_k = 2 pi k / n), and c equals h^2 a except at its two wrap-around samples, so
+      // Z_k = -A_k / w_k^2 - (z[n-1] - z[-1] + (z[0] - z[n]) e^{i theta_k}) / (4 sin^2(theta_k / 2)).
+      // The four heights come from the true track: a robot's IMU cannot give them.
+      const double h = 1.0 / imu_rate_hz;
+      const auto& z = record->trace.z_m;
+      std::size_t first = 0;
+      while (first < t_s.size() && t_s[first] < cost.settle_s) ++first;
+      const std::size_t n = t_s.size() - first;
+      if (first == 0 || n < 16) {
+        score = gaitopt::Status::InvalidArgument("ends-true needs samples before settle_s and 16 after");
+      } else {
+        std::vector<double> a(accel->begin() + static_cast<std::ptrdiff_t>(first), accel->end());
+        const double mean = std::accumulate(a.begin(), a.end(), 0.0) / static_cast<double>(n);
+        for (double& value : a) value -= mean;
+        Eigen::FFT<double> fft;
+        fft.SetFlag(Eigen::FFT<double>::HalfSpectrum);
+        std::vector<std::complex<double>> spectrum;
+        fft.fwd(spectrum, a);
+        const double after_last = 2.0 * z.back() - z[z.size() - 2];  // z[n], one step past the trace
+        const double k1 = z.back() - z[first - 1], k2 = z[first] - after_last;
+        std::vector<double> magnitude(spectrum.size(), 0.0);
+        for (std::size_t k = 1; k < spectrum.size(); ++k) {
+          const double theta = 2.0 * std::numbers::pi * static_cast<double>(k) / static_cast<double>(n);
+          const double omega = theta / h, s = std::sin(theta / 2.0);
+          magnitude[k] = std::abs(-spectrum[k] / (omega * omega) - (k1 + k2 * std::polar(1.0, theta)) / (4.0 * s * s));
+        }
+        double sum = 0.0;
+        for (int harmonic = 1; harmonic <= cost.harmonics; ++harmonic) {
+          const double low = harmonic * frequency_hz - cost.window_hz, high = harmonic * frequency_hz + cost.window_hz;
+          if (high > imu_rate_hz / 2.0) break;
+          double peak = 0.0, total = 0.0;
+          int bins = 0;
+          for (std::size_t k = 0; k < magnitude.size(); ++k) {
+            const double at_hz = static_cast<double>(k) * imu_rate_hz / static_cast<double>(n);
+            if (at_hz < low || at_hz > high) continue;
+            peak = std::max(peak, magnitude[k]);
+            total += magnitude[k];
+            ++bins;
+          }
+          sum += total == 0.0 ? 1.0 : peak / (total / bins);
+        }
+        score = sum;
       }
     } else if (accel.ok() && method == "spectral") {
       score = gaitopt::HarmonicScoreOfAcceleration(t_s, *accel, imu_rate_hz, frequency_hz, cost);
@@ -268,6 +339,8 @@ int main(int argc, char** argv) {
               {"noise", {{"accel_noise_density", noise.accel_noise_density}, {"accel_bias_sd", noise.accel_bias_sd},
                          {"accel_bias_walk", noise.accel_bias_walk}, {"attitude_offset_sd_rad", noise.attitude_offset_sd_rad},
                          {"attitude_noise_sd_rad", noise.attitude_noise_sd_rad}}},
+              {"method", method},
+              {"taper", gaitopt::TaperName(cost.taper)},
               {"spearman_harmonic_score", Spearman(s_true, s_imu)},
               {"spearman_cost", Spearman(cost_true, cost_imu)},
               {"top10_in_imu_top10", in_imu_top10},
