@@ -72,6 +72,13 @@ void AddOptions(CLI::App* sub, EmulateConfig* config) {
       ->capture_default_str();
   sub->add_option("--battery-rate-hz", o.battery_rate_hz, "BatteryState publication rate")
       ->check(CLI::Range(1.0, 1000.0))->capture_default_str();
+  sub->add_option("--imu-topic", o.imu_topic,
+                  "sensor_msgs/Imu topic of an on-board IMU with a consumer part's noise, e.g. imu/data (\"\" = none)")
+      ->capture_default_str();
+  sub->add_option("--imu-rate-hz", o.imu_rate_hz, "IMU publication rate")->check(CLI::Range(1.0, 2000.0))->capture_default_str();
+  sub->add_option("--imu-frame-id", o.imu_frame_id, "frame_id of the IMU messages")->capture_default_str();
+  sub->add_flag_callback("--imu-noise-free", [&o] { o.imu_noise = ImuNoise{0, 0, 0, 0, 0, 0, 0, 0}; },
+                         "publish the IMU's true readings (no noise, bias or attitude error)");
   sub->add_option("--joint-state-rate-hz", o.joint_state_rate_hz, "JointState publication rate")
       ->check(CLI::Range(1.0, 2000.0))->capture_default_str();
   sub->add_option("--pose-rate-hz", o.pose_rate_hz, "PoseStamped publication rate")

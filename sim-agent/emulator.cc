@@ -86,6 +86,12 @@ Status EmulatorOptions::Validate() const {
   if (Status s = CheckRange(battery_voltage_v, 1.0, 100.0, "battery_voltage_v"); !s.ok()) return s;
   if (Status s = CheckRange(battery_resistance_ohm, 0.0, 1.0, "battery_resistance_ohm"); !s.ok()) return s;
   if (Status s = CheckRange(pose_rate_hz, 1.0, 1000.0, "pose_rate_hz"); !s.ok()) return s;
+  if (!imu_topic.empty()) {
+    if (Status s = CheckTopic(imu_topic, "imu_topic"); !s.ok()) return s;
+    if (imu_frame_id.empty()) return Status::InvalidArgument("imu_frame_id must not be empty");
+  }
+  if (Status s = CheckRange(imu_rate_hz, 1.0, 2000.0, "imu_rate_hz"); !s.ok()) return s;
+  if (std::string why; !imu_noise.Valid(&why)) return Status::InvalidArgument("imu_noise: " + why);
   if (Status s = CheckRange(loop_rate_hz, 50.0, 10000.0, "loop_rate_hz"); !s.ok()) return s;
   if (duration_s != 0.0) {
     if (Status s = CheckRange(duration_s, 1e-3, 1e6, "duration_s (0 = until stopped)"); !s.ok()) return s;
@@ -125,6 +131,11 @@ struct Emulator::Io {
         rng(options.seed) {
     if (!options.battery_topic.empty())
       battery = std::make_unique<ros2::Ros2Writer<ros2::BatteryState>>(participant, options.battery_topic);
+    if (!options.imu_topic.empty()) {
+      imu = std::make_unique<ros2::Ros2Writer<ros2::Imu>>(participant, options.imu_topic);
+      // Its own seed stream, so the pose noise of a seed does not depend on whether an IMU is on.
+      imu_sensor = std::make_unique<ImuSensor>(options.imu_noise, options.imu_rate_hz, options.seed ^ 0x1a2b3c4d5e6f7081ULL);
+    }
     const std::string& topic = options.pose_topic;
     switch (options.mocap_message) {
       case MocapMessage::kPose: poses = std::make_unique<ros2::Ros2Writer<ros2::PoseStamped>>(participant, topic); break;
@@ -160,6 +171,10 @@ struct Emulator::Io {
   std::unique_ptr<ros2::Ros2Writer<ros2::BatteryState>> battery;  // null without a battery topic
   double battery_energy_j = 0.0;  // the model's motor energy at the last battery publication ...
   double battery_at_s = -1.0;     // ... and its model time (-1: none yet)
+  std::unique_ptr<ros2::Ros2Writer<ros2::Imu>> imu;  // null without an IMU topic
+  std::unique_ptr<ImuSensor> imu_sensor;
+  double imu_vx = 0.0, imu_vz = 0.0;  // the body's velocity at the last IMU reading ...
+  double imu_at_s = -1.0;             // ... and its model time (-1: none yet)
   std::ofstream record;
   std::mt19937_64 rng;
   std::normal_distribution<double> noise{0.0, 1.0};
@@ -314,6 +329,39 @@ void Emulator::PublishBattery(const ros2::Time& stamp, EmulatorStats* stats) {
     spdlog::warn("emulator: {}", s.message());
 }
 
+void Emulator::PublishImu(const ros2::Time& stamp, EmulatorStats* stats) {
+  Io& io = *io_;
+  const double now_s = model_.time_s(), vx = model_.body_vx_mps(), vz = model_.body_vz_mps();
+  const double dt = now_s - io.imu_at_s;
+  // The mean acceleration since the last reading; the first reading follows settling, at rest.
+  const bool have_last = io.imu_at_s >= 0.0 && dt > 0.0;
+  const double ax = have_last ? (vx - io.imu_vx) / dt : 0.0, az = have_last ? (vz - io.imu_vz) / dt : 0.0;
+  io.imu_vx = vx;
+  io.imu_vz = vz;
+  io.imu_at_s = now_s;
+  const ImuSample reading = io.imu_sensor->Read(now_s, ax, az, model_.pitch_rad(), model_.pitch_rate_radps());
+  const ImuNoise& noise = options_.imu_noise;
+  const double accel_var = std::pow(noise.accel_noise_density, 2) * options_.imu_rate_hz;
+  const double gyro_var = std::pow(noise.gyro_noise_density, 2) * options_.imu_rate_hz;
+  const double attitude_var = std::pow(noise.attitude_noise_sd_rad, 2) + std::pow(noise.attitude_offset_sd_rad, 2);
+  ros2::Imu msg;
+  msg.header.stamp = stamp;
+  msg.header.frame_id = options_.imu_frame_id;
+  msg.orientation = {reading.orientation.x, reading.orientation.y, reading.orientation.z, reading.orientation.w};
+  msg.angular_velocity = {reading.angular_velocity.x, reading.angular_velocity.y, reading.angular_velocity.z};
+  msg.linear_acceleration = {reading.specific_force.x, reading.specific_force.y, reading.specific_force.z};
+  for (int axis = 0; axis < 3; ++axis) {
+    msg.orientation_covariance[4 * axis] = attitude_var;
+    msg.angular_velocity_covariance[4 * axis] = gyro_var;
+    msg.linear_acceleration_covariance[4 * axis] = accel_var;
+  }
+  if (Status s = io.imu->Write(msg); !s.ok()) {
+    if (stats->write_failures++ % 1000 == 0) spdlog::warn("emulator: {}", s.message());
+    return;
+  }
+  ++stats->imu_published;
+}
+
 void Emulator::PublishJointState(const ros2::Time& stamp, EmulatorStats* stats) {
   ros2::JointState& msg = io_->joint_state;
   msg.header.stamp = stamp;
@@ -371,8 +419,9 @@ struct Emulator::RunClock {
         joint_states{1.0 / options.joint_state_rate_hz},
         poses{1.0 / options.pose_rate_hz},
         battery{1.0 / options.battery_rate_hz},
+        imu{1.0 / options.imu_rate_hz},
         model_start_s(model_start) {}
-  Schedule loop, joint_states, poses, battery;
+  Schedule loop, joint_states, poses, battery, imu;
   double model_start_s;
   SteadyClock::time_point wall_start = SteadyClock::now();
   std::chrono::system_clock::time_point system_start = std::chrono::system_clock::now();
@@ -399,6 +448,7 @@ Status Emulator::ServePublications(double now_s, RunClock* clock, EmulatorStats*
     if (serve(clock->poses) && (due == nullptr || clock->poses.next_s() < due->next_s())) due = &clock->poses;
     if (io_->battery && serve(clock->battery) && (due == nullptr || clock->battery.next_s() < due->next_s()))
       due = &clock->battery;
+    if (io_->imu && serve(clock->imu) && (due == nullptr || clock->imu.next_s() < due->next_s())) due = &clock->imu;
     if (due == nullptr) return Status::Ok();
     const double at_s = due->next_s();
     clock->lateness_sum_s += now_s - at_s;
@@ -412,6 +462,8 @@ Status Emulator::ServePublications(double now_s, RunClock* clock, EmulatorStats*
       PublishJointState(stamp, stats);
     } else if (due == &clock->battery) {
       PublishBattery(stamp, stats);
+    } else if (due == &clock->imu) {
+      PublishImu(stamp, stats);
     } else if (Status s = PublishPose(stamp, stats); !s.ok()) {
       return s;
     }
@@ -438,7 +490,8 @@ Result<EmulatorStats> Emulator::Run(const std::atomic<bool>& stop) {
   RunClock clock(options_, model_.time_s());
   double next_stall_s = options_.stall_every_s;
   while (!stop.load()) {
-    const double next_s = std::min({clock.loop.next_s(), clock.joint_states.next_s(), clock.poses.next_s()});
+    double next_s = std::min({clock.loop.next_s(), clock.joint_states.next_s(), clock.poses.next_s()});
+    if (io_->imu) next_s = std::min(next_s, clock.imu.next_s());
     if (options_.duration_s > 0.0 && next_s >= options_.duration_s) break;
     std::this_thread::sleep_until(clock.wall_start +
                                   std::chrono::duration_cast<SteadyClock::duration>(ToNanoseconds(next_s)));

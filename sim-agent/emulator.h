@@ -7,6 +7,8 @@
 //   OUT  joint_states            sensor_msgs/JointState      name, position, velocity, effort of the 4 joints
 //   OUT  vrpn_mocap/qrhex/pose   geometry_msgs/PoseStamped   the body pose motion capture would report
 //   OUT  battery_state           sensor_msgs/BatteryState    the battery feeding the motors (model's power)
+//   OUT  (imu_topic, off by "")  sensor_msgs/Imu             an on-board IMU's orientation, rate and
+//                                                            specific force (sim-agent/imu_model.h noise)
 //
 // (all names configurable; on DDS they are "rt/" + the name, see idl/ros2_messages.h). The body pose goes
 // out as the bridge of the lab's motion-capture system sends it (mocap_message): PoseStamped (vrpn_mocap);
@@ -56,6 +58,7 @@
 #include "gait/status.h"
 #include "idl/dds.h"
 #include "idl/ros2_messages.h"
+#include "sim-agent/imu_model.h"
 #include "sim-agent/qrhex_model.h"
 
 namespace gaitopt::sim {
@@ -88,6 +91,15 @@ struct EmulatorOptions {
   double battery_rate_hz = 50.0;                // [1, 1000]
   double battery_voltage_v = 16.8;              // [1, 100], a charged 4S LiPo
   double battery_resistance_ohm = 0.05;         // [0, 1]
+  // The IMU: what an attitude filter on a consumer part would publish (imu/data of imu_filter_madgwick),
+  // frame imu_frame_id at the body centre, axes the body's (x forward, z up when level). The body's
+  // acceleration is the change of the model's velocity over the last IMU period (the mean over it, as an
+  // anti-alias filter averages) and its pitch rate the model's; imu_noise on top, seeded by `seed`. The
+  // covariances are the noise's per-sample variances on the diagonal.
+  std::string imu_topic;               // "" = no IMU, e.g. "imu/data"
+  std::string imu_frame_id = "imu_link";
+  double imu_rate_hz = 500.0;          // [1, 2000]
+  ImuNoise imu_noise;
   double pose_rate_hz = 100.0;         // [1, 1000]
   double loop_rate_hz = 1000.0;        // commands taken and physics brought to wall-clock time, [50, 10000]
   double duration_s = 0.0;             // 0 = until the stop flag; else (0, 1e6]
@@ -118,6 +130,7 @@ struct EmulatorStats {
   double model_s = 0.0;  // model time reached (since the end of settling)
   std::int64_t joint_states_published = 0;
   std::int64_t poses_published = 0;
+  std::int64_t imu_published = 0;
   std::int64_t commands_received = 0;
   std::int64_t commands_rejected = 0;  // wrong length or non-finite values
   std::int64_t write_failures = 0;     // dds_write errors (the run goes on)
@@ -162,6 +175,7 @@ class Emulator {
   void WarnWhenBehind(double now_s, const EmulatorStats& stats, RunClock* clock) const;
   void PublishJointState(const wire::ros2::Time& stamp, EmulatorStats* stats);
   void PublishBattery(const wire::ros2::Time& stamp, EmulatorStats* stats);
+  void PublishImu(const wire::ros2::Time& stamp, EmulatorStats* stats);
   Status PublishPose(const wire::ros2::Time& stamp, EmulatorStats* stats);
 
   EmulatorOptions options_;

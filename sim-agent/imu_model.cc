@@ -1,6 +1,7 @@
 #include "sim-agent/imu_model.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -30,7 +31,10 @@ bool ImuNoise::Valid(std::string* why) const {
                                                    {"accel_bias_sd", accel_bias_sd},
                                                    {"accel_bias_walk", accel_bias_walk},
                                                    {"attitude_offset_sd_rad", attitude_offset_sd_rad},
-                                                   {"attitude_noise_sd_rad", attitude_noise_sd_rad}};
+                                                   {"attitude_noise_sd_rad", attitude_noise_sd_rad},
+                                                   {"gyro_noise_density", gyro_noise_density},
+                                                   {"gyro_bias_sd", gyro_bias_sd},
+                                                   {"gyro_bias_walk", gyro_bias_walk}};
   for (const auto& [name, value] : fields) {
     if (!std::isfinite(value) || value < 0.0) {
       if (why != nullptr) *why = std::string("IMU noise ") + name + " must be finite and >= 0";
@@ -44,6 +48,46 @@ Quaternion PitchOrientation(double pitch_rad) {
   return {std::cos(-0.5 * pitch_rad), 0.0, std::sin(-0.5 * pitch_rad), 0.0};
 }
 
+// The accelerometer and attitude stream, and the gyroscope's (seeded apart, see the header).
+struct ImuSensor::Streams {
+  Streams(std::uint64_t seed) : accel(seed), gyro(seed ^ 0x9e3779b97f4a7c15ULL) {}
+  Gaussian accel, gyro;
+};
+
+ImuSensor::ImuSensor(const ImuNoise& noise, double rate_hz, std::uint64_t seed)
+    : noise_(noise), streams_(std::make_unique<Streams>(seed)) {
+  assert(noise.Valid(nullptr) && rate_hz > 0.0);
+  white_sd_ = noise.accel_noise_density * std::sqrt(rate_hz);  // sd per sample
+  walk_step_ = noise.accel_bias_walk / std::sqrt(rate_hz);      // bias step per sample
+  gyro_white_sd_ = noise.gyro_noise_density * std::sqrt(rate_hz);
+  gyro_walk_step_ = noise.gyro_bias_walk / std::sqrt(rate_hz);
+  bias_x_ = streams_->accel(noise.accel_bias_sd);
+  bias_z_ = streams_->accel(noise.accel_bias_sd);
+  attitude_offset_ = streams_->accel(noise.attitude_offset_sd_rad);
+  gyro_bias_ = streams_->gyro(noise.gyro_bias_sd);
+}
+
+ImuSensor::~ImuSensor() = default;
+ImuSensor::ImuSensor(ImuSensor&&) noexcept = default;
+ImuSensor& ImuSensor::operator=(ImuSensor&&) noexcept = default;
+
+ImuSample ImuSensor::Read(double t_s, double accel_x_mps2, double accel_z_mps2, double pitch_rad, double pitch_rate_radps) {
+  Gaussian& gaussian = streams_->accel;
+  // Specific force in the world, then in the body frame: R^T of a rotation about +y by -pitch.
+  const double fx = accel_x_mps2, fz = accel_z_mps2 + kStandardGravity;
+  const double c = std::cos(pitch_rad), s = std::sin(pitch_rad);
+  const double body_x = c * fx + s * fz, body_z = -s * fx + c * fz;
+  ImuSample sample;
+  sample.t_s = t_s;
+  sample.specific_force = {body_x + bias_x_ + gaussian(white_sd_), 0.0, body_z + bias_z_ + gaussian(white_sd_)};
+  sample.orientation = PitchOrientation(pitch_rad + attitude_offset_ + gaussian(noise_.attitude_noise_sd_rad));
+  sample.angular_velocity = {0.0, -pitch_rate_radps + gyro_bias_ + streams_->gyro(gyro_white_sd_), 0.0};
+  bias_x_ += gaussian(walk_step_);
+  bias_z_ += gaussian(walk_step_);
+  gyro_bias_ += streams_->gyro(gyro_walk_step_);
+  return sample;
+}
+
 Result<std::vector<ImuSample>> SimulateImu(const Trace& centre, const std::vector<double>& pitch_rad,
                                            const ImuNoise& noise, std::uint64_t seed) {
   if (std::string why; !noise.Valid(&why)) return Status::InvalidArgument(why);
@@ -54,26 +98,15 @@ Result<std::vector<ImuSample>> SimulateImu(const Trace& centre, const std::vecto
   if (!(centre.sample_rate_hz > 0.0) || !std::isfinite(centre.sample_rate_hz))
     return Status::InvalidArgument("IMU simulation: the trace's sample_rate_hz must be positive");
   const double fs = centre.sample_rate_hz, period = 1.0 / fs;
-  Gaussian gaussian(seed);
-  const double white = noise.accel_noise_density * std::sqrt(fs);  // sd per sample
-  const double walk = noise.accel_bias_walk * std::sqrt(period);    // bias step per sample
-  double bias_x = gaussian(noise.accel_bias_sd), bias_z = gaussian(noise.accel_bias_sd);
-  const double attitude_offset = gaussian(noise.attitude_offset_sd_rad);
+  ImuSensor sensor(noise, fs, seed);
   std::vector<ImuSample> samples(n);
   for (std::size_t k = 0; k < n; ++k) {
     // The central second difference, one-sided at the ends (the neighbour's value).
     const std::size_t i = std::clamp<std::size_t>(k, 1, n - 2);
     const double ax = (centre.x_m[i + 1] - 2.0 * centre.x_m[i] + centre.x_m[i - 1]) / (period * period);
     const double az = (centre.z_m[i + 1] - 2.0 * centre.z_m[i] + centre.z_m[i - 1]) / (period * period);
-    // Specific force in the world, then in the body frame: R^T of a rotation about +y by -pitch.
-    const double fx = ax, fz = az + kStandardGravity;
-    const double c = std::cos(pitch_rad[k]), s = std::sin(pitch_rad[k]);
-    const double body_x = c * fx + s * fz, body_z = -s * fx + c * fz;
-    samples[k].t_s = centre.t_s[k];
-    samples[k].specific_force = {body_x + bias_x + gaussian(white), 0.0, body_z + bias_z + gaussian(white)};
-    samples[k].orientation = PitchOrientation(pitch_rad[k] + attitude_offset + gaussian(noise.attitude_noise_sd_rad));
-    bias_x += gaussian(walk);
-    bias_z += gaussian(walk);
+    const double pitch_rate = (pitch_rad[i + 1] - pitch_rad[i - 1]) / (2.0 * period);
+    samples[k] = sensor.Read(centre.t_s[k], ax, az, pitch_rad[k], pitch_rate);
   }
   return samples;
 }

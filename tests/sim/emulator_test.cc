@@ -22,6 +22,7 @@
 #include "gait/buehler_clock.h"
 #include "idl/dds.h"
 #include "idl/ros2_messages.h"
+#include "gait/imu.h"
 #include "sim-agent/emulator.h"
 
 namespace gaitopt::sim {
@@ -213,6 +214,15 @@ TEST(EmulatorOptions, DefaultsAreValidAndBadFieldsAreNamed) {
   options = EmulatorOptions{};
   options.duration_s = -1.0;
   EXPECT_NE(options.Validate().message().find("duration_s"), std::string::npos);
+  options = EmulatorOptions{};
+  options.imu_topic = "imu data";
+  EXPECT_NE(options.Validate().message().find("imu_topic"), std::string::npos);
+  options = EmulatorOptions{};
+  options.imu_rate_hz = 5000.0;
+  EXPECT_NE(options.Validate().message().find("imu_rate_hz"), std::string::npos);
+  options = EmulatorOptions{};
+  options.imu_noise.gyro_bias_walk = -1.0;
+  EXPECT_NE(options.Validate().message().find("gyro_bias_walk"), std::string::npos);
 }
 
 // Rotates v by the unit quaternion q: v' = v + 2w (u x v) + 2 u x (u x v), u = (x, y, z).
@@ -521,6 +531,98 @@ TEST(Emulator, RecordsTheNoiseFreeGroundTruthOfEveryPublishedPose) {
   EXPECT_GT(rms, 0.001);
   EXPECT_LT(rms, 0.003);
   std::remove(options.record_path.c_str());
+}
+
+// The IMU: at rest it reads gravity up the body's z axis; when every leg is commanded forward the body
+// sinks, and the world-vertical acceleration the messages give, integrated twice, is the height change
+// the noise-free record shows. Noise-free, so the check is of the physics and frames, not of the noise.
+TEST(Emulator, PublishesAnImuWhoseVerticalAccelerationIntegratesToTheRecordedHeightChange) {
+  UseLoopbackDds();
+  EmulatorOptions options;
+  options.duration_s = 3.0;
+  options.imu_topic = "imu/data";
+  options.imu_rate_hz = 500.0;
+  options.imu_noise = ImuNoise{0, 0, 0, 0, 0, 0, 0, 0};
+  options.record_path = testing::TempDir() + "emulator_imu_record_test.csv";
+  RunningEmulator emulator(161, options);
+  ASSERT_TRUE(emulator.ok());
+  wire::Participant robot_side(161, "");
+  ros2::Ros2Writer<ros2::Float64MultiArray> commands(robot_side, "forward_position_controller/commands");
+  ros2::Ros2Reader<ros2::Imu> imu(robot_side, "imu/data", ros2::Ros2QosProfile{true, 2000});
+  EXPECT_EQ(RegisteredTypeName(imu.get()), "sensor_msgs::msg::dds_::Imu_");
+  ASSERT_TRUE(commands.WaitForReaders(1, std::chrono::seconds(5)));
+  std::vector<ros2::Imu> received;
+  const SteadyClock::time_point start = SteadyClock::now();
+  while (SteadyClock::now() - start < std::chrono::milliseconds(3300)) {
+    if (SteadyClock::now() - start > std::chrono::milliseconds(800)) {
+      ASSERT_TRUE(commands.Write({{}, {0.6, 0.6, 0.6, 0.6}}).ok());
+    }
+    std::this_thread::sleep_for(milliseconds(20));
+    TakeInto(imu, &received);
+  }
+  const Result<EmulatorStats> stats = emulator.Stop();
+  ASSERT_TRUE(stats.ok()) << stats.message();
+  // 3 s at 500 Hz; a loaded host may skip a deadline (an overrun), as a real driver would.
+  EXPECT_LE(stats->imu_published, 1500);
+  EXPECT_GE(stats->imu_published + stats->overruns, 1500);
+  EXPECT_GT(stats->imu_published, 1350);
+  ASSERT_GT(received.size(), 1000u);
+
+  // The ground truth height at each recorded pose stamp.
+  std::ifstream file(options.record_path);
+  std::string line;
+  ASSERT_TRUE(std::getline(file, line));
+  std::map<long long, double> z_by_stamp_us;
+  while (std::getline(file, line)) {
+    std::istringstream row(line);
+    double t_s = 0, x_m = 0, z_m = 0;
+    char comma = 0;
+    ASSERT_TRUE(row >> t_s >> comma >> x_m >> comma >> z_m) << line;
+    z_by_stamp_us[std::llround(t_s * 1e6)] = z_m;
+  }
+  std::remove(options.record_path.c_str());
+
+  // Standing (the first reading received, before the legs move): gravity along the body's z, turned by
+  // the pitch it stands at, up to the settled model's residual sway.
+  const ros2::Imu& first = received.front();
+  EXPECT_EQ(first.header.frame_id, "imu_link");
+  EXPECT_NEAR(std::hypot(first.linear_acceleration.x, first.linear_acceleration.z), kStandardGravity, 0.1);
+  EXPECT_EQ(first.linear_acceleration.y, 0.0);
+  EXPECT_NEAR(first.angular_velocity.y, 0.0, 0.05);
+
+  // Integrate the world-vertical acceleration from the first reading on the pose grid (its velocity from
+  // the record's neighbouring rows) and compare with the record's height change at every later row.
+  const auto us_of = [](const ros2::Imu& m) { return std::llround(ros2::ToSeconds(m.header.stamp) * 1e6); };
+  std::size_t begin = 0;
+  while (begin < received.size() && !z_by_stamp_us.count(us_of(received[begin]))) ++begin;
+  ASSERT_LT(begin + 1000, received.size()) << "no IMU stamp on the pose grid";
+  const long long first_us = us_of(received[begin]);
+  ASSERT_TRUE(z_by_stamp_us.count(first_us - 10000) && z_by_stamp_us.count(first_us + 10000));
+  double v = (z_by_stamp_us.at(first_us + 10000) - z_by_stamp_us.at(first_us - 10000)) / 0.02;
+  double dz = 0.0, z_change = 0.0, sunk = 0.0;
+  int compared = 0;
+  for (std::size_t k = begin + 1; k < received.size(); ++k) {
+    const double dt = ros2::ToSeconds(received[k].header.stamp) - ros2::ToSeconds(received[k - 1].header.stamp);
+    const double periods = std::round(dt / 0.002);
+    ASSERT_GE(periods, 1.0);
+    ASSERT_NEAR(dt, 0.002 * periods, 1e-6) << "IMU stamps are on a 2 ms grid";
+    const ros2::Imu& m = received[k];
+    Result<double> a = VerticalAcceleration({m.orientation.w, m.orientation.x, m.orientation.y, m.orientation.z},
+                                            {m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z});
+    ASSERT_TRUE(a.ok()) << a.message();
+    v += *a * dt;   // exact: the emulator's acceleration is the velocity change over the period
+    dz += v * dt;   // the height from the velocities at the end of each period
+    if (const auto row = z_by_stamp_us.find(us_of(m)); row != z_by_stamp_us.end()) {
+      z_change = row->second - z_by_stamp_us.at(first_us);
+      EXPECT_NEAR(dz, z_change, 2e-3 + 0.02 * std::abs(z_change)) << "at " << us_of(m) * 1e-6 << " s";
+      sunk = std::min(sunk, z_change);
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 200);
+  std::cout << "IMU: " << received.size() << " readings; the body sank " << -sunk << " m; at the end the double integral "
+            << dz << " m against the record's " << z_change << " m\n";
+  EXPECT_LT(sunk, -0.005) << "the legs moving forward must lower the body";
 }
 
 TEST(Emulator, RejectsCommandsWithTheWrongNumberOfJointsOrNonFiniteValues) {

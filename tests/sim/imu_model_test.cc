@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <numeric>
 #include <vector>
 
@@ -21,6 +22,7 @@ ImuNoise Quiet() {
   ImuNoise noise;
   noise.accel_noise_density = noise.accel_bias_sd = noise.accel_bias_walk = 0.0;
   noise.attitude_offset_sd_rad = noise.attitude_noise_sd_rad = 0.0;
+  noise.gyro_noise_density = noise.gyro_bias_sd = noise.gyro_bias_walk = 0.0;
   return noise;
 }
 
@@ -86,6 +88,57 @@ TEST(SimulatedImu, TheWhiteNoiseHasTheStatedDensityAndASeedReproducesIt) {
   EXPECT_NEAR(std::sqrt(squares / n - mean * mean), 1.5e-3 * std::sqrt(1000.0), 0.02 * 1.5e-3 * std::sqrt(1000.0));
   EXPECT_EQ((*a)[500].specific_force.z, (*b)[500].specific_force.z);
   EXPECT_NE((*a)[500].specific_force.z, (*c)[500].specific_force.z);
+}
+
+// The gyroscope: without noise it reads minus the pitch rate about +y (nose up is a negative rotation
+// there); its white noise has the stated density; and its noise is drawn apart, so turning it on leaves
+// the accelerometer's and attitude readings of a seed unchanged.
+TEST(ImuSensor, TheGyroReadsThePitchRateWithItsOwnNoise) {
+  ImuSensor quiet(Quiet(), 500.0, 3);
+  const ImuSample still = quiet.Read(0.0, 0.0, 0.0, 0.2, 0.7);
+  EXPECT_DOUBLE_EQ(still.angular_velocity.y, -0.7);
+  EXPECT_EQ(still.angular_velocity.x, 0.0);
+  EXPECT_EQ(still.angular_velocity.z, 0.0);
+
+  ImuNoise accel_only;  // the defaults
+  accel_only.gyro_noise_density = accel_only.gyro_bias_sd = accel_only.gyro_bias_walk = 0.0;
+  ImuNoise both = accel_only;
+  both.gyro_noise_density = 2e-3;
+  ImuSensor a(accel_only, 1000.0, 11), b(both, 1000.0, 11);
+  double sum = 0.0, squares = 0.0;
+  constexpr int kReadings = 100000;
+  for (int k = 0; k < kReadings; ++k) {
+    const ImuSample ra = a.Read(k * 1e-3, 0.3, -0.2, 0.1, 0.0), rb = b.Read(k * 1e-3, 0.3, -0.2, 0.1, 0.0);
+    ASSERT_EQ(ra.specific_force.x, rb.specific_force.x);
+    ASSERT_EQ(ra.specific_force.z, rb.specific_force.z);
+    ASSERT_EQ(ra.orientation.y, rb.orientation.y);
+    EXPECT_EQ(ra.angular_velocity.y, 0.0);
+    sum += rb.angular_velocity.y;
+    squares += rb.angular_velocity.y * rb.angular_velocity.y;
+  }
+  const double mean = sum / kReadings;
+  EXPECT_NEAR(std::sqrt(squares / kReadings - mean * mean), 2e-3 * std::sqrt(1000.0), 0.02 * 2e-3 * std::sqrt(1000.0));
+}
+
+// SimulateImu reads the pitch rate as the central difference of the recorded pitch.
+TEST(SimulatedImu, ThePitchRateIsTheCentralDifferenceOfThePitch) {
+  Trace rocking;
+  rocking.sample_rate_hz = 500.0;
+  std::vector<double> pitch;
+  for (int k = 0; k < 1000; ++k) {
+    const double t = k / 500.0;
+    rocking.t_s.push_back(t);
+    rocking.x_m.push_back(0.0);
+    rocking.y_m.push_back(0.0);
+    rocking.z_m.push_back(0.1);
+    pitch.push_back(0.1 * std::sin(2.0 * std::numbers::pi * 2.0 * t));
+  }
+  Result<std::vector<ImuSample>> imu = SimulateImu(rocking, pitch, Quiet(), 1);
+  ASSERT_TRUE(imu.ok()) << imu.message();
+  for (int k = 1; k < 999; k += 37) {
+    const double t = k / 500.0, rate = 0.1 * 2.0 * std::numbers::pi * 2.0 * std::cos(2.0 * std::numbers::pi * 2.0 * t);
+    EXPECT_NEAR((*imu)[k].angular_velocity.y, -rate, 2e-3 * std::abs(rate) + 1e-4) << "sample " << k;
+  }
 }
 
 TEST(SimulatedImu, BadInputIsRefusedByName) {
