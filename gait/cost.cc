@@ -166,6 +166,8 @@ bool CostSettings::Valid(double frequency_hz, std::string* why) const {
   }
   if (!std::isfinite(settle_s) || settle_s < 0.0)
     return Fail(why, Message("settle_s must be finite and >= 0, got ", settle_s));
+  if (!IsHeightSource(height_source))
+    return Fail(why, "height_source must be one of mocap, imu; got '" + height_source + "'");
   return true;
 }
 
@@ -246,6 +248,36 @@ Result<GaitMetrics> ScoreTrace(const Trace& trace, double frequency_hz, const Co
   metrics.harmonics_used = static_cast<int>(spectrum->windows.size());
   metrics.speed_mps = *speed;
   // Eq. 3 (the paper prints H for S) and eq. 4.
+  metrics.reward = (1.0 - settings.alpha) * metrics.speed_mps + settings.alpha * metrics.harmonic_score;
+  metrics.cost = -metrics.reward;
+  return metrics;
+}
+
+Result<GaitMetrics> ScoreImuTrial(const Trace& track, const ImuTrace& imu, double frequency_hz, const CostSettings& settings) {
+  // The track: as CheckTrace, without heights.
+  if (!std::isfinite(track.sample_rate_hz) || track.sample_rate_hz <= 0.0)
+    return Status::InvalidArgument(Message("trace sample_rate_hz must be positive and finite, got ", track.sample_rate_hz));
+  if (track.t_s.empty()) return Status::InvalidArgument("trace is empty");
+  if (track.x_m.size() != track.t_s.size() || track.y_m.size() != track.t_s.size())
+    return Status::InvalidArgument(Message("trace vectors have different lengths: t_s ", track.t_s.size(), ", x_m ",
+                                           track.x_m.size(), ", y_m ", track.y_m.size()));
+  for (const auto& [samples, name] : {std::pair{&track.t_s, "t_s"}, std::pair{&track.x_m, "x_m"}, std::pair{&track.y_m, "y_m"}})
+    if (Status status = CheckFinite(*samples, name); !status.ok()) return status;
+  Result<HeightSpectrum> spectrum = SpectrumOfAcceleration(imu.t_s, imu.accel_z_mps2, imu.sample_rate_hz, frequency_hz, settings);
+  if (!spectrum.ok()) return spectrum.status();
+  // The spectrum's bins assume the stated rate: the readings' times must agree with it (1 % and two samples).
+  const double span = imu.t_s.back() - imu.t_s.front(), expected = static_cast<double>(imu.t_s.size() - 1) / imu.sample_rate_hz;
+  if (!(std::abs(span - expected) <= 0.01 * expected + 2.0 / imu.sample_rate_hz))
+    return Status::InvalidArgument(Message("IMU t_s spans ", span, " s but ", imu.t_s.size(), " samples at ",
+                                           imu.sample_rate_hz, " Hz span ", expected, " s: a wrong rate or clock"));
+  const std::size_t first = FirstSettledIndex(track, settings.settle_s);
+  if (first >= track.t_s.size()) return Status::InvalidArgument("trace has no sample at or after settle_s");
+  Result<double> speed = MeanGroundSpeed(track, first);
+  if (!speed.ok()) return speed.status();
+  GaitMetrics metrics;
+  for (const HarmonicWindow& window : spectrum->windows) metrics.harmonic_score += window.contribution;
+  metrics.harmonics_used = static_cast<int>(spectrum->windows.size());
+  metrics.speed_mps = *speed;
   metrics.reward = (1.0 - settings.alpha) * metrics.speed_mps + settings.alpha * metrics.harmonic_score;
   metrics.cost = -metrics.reward;
   return metrics;

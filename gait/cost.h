@@ -43,6 +43,9 @@ struct CostSettings {
   double window_hz = 1.0;  // f, in (0, driving frequency)
   double settle_s = 2.0;   // samples before this time are ignored, in [0, duration)
   Taper taper = Taper::kNone;
+  // kHeightSources: what a study scores S from, the trace's heights ("mocap") or an IMU ("imu",
+  // ScoreImuTrial). The functions here do not read it; the server picks the function by it.
+  std::string height_source = "mocap";
 
   // True when every field is in range for a gait at frequency_hz; otherwise *why names the field.
   bool Valid(double frequency_hz, std::string* why) const;
@@ -104,6 +107,12 @@ Result<GaitMetrics> ScoreTrace(const Trace& trace, double frequency_hz, const Co
 // Net planar distance travelled over the whole trace (first to last sample, settle time not applied), m;
 // 0 for an empty trace. Does not validate the trace.
 double DistanceTravelled(const Trace& trace);
+
+// The cost of a trial scored from an IMU: S from imu's vertical acceleration (SpectrumOfAcceleration, with
+// the settings' taper and windows) and mu from the planar track (track's t_s, x_m, y_m; z_m, if any, is
+// not read), the settle time applied to each on its own clock. Fails, naming the problem, as ScoreTrace
+// and SpectrumOfAcceleration do, and on an IMU whose rate or times do not match its samples.
+Result<GaitMetrics> ScoreImuTrial(const Trace& track, const ImuTrace& imu, double frequency_hz, const CostSettings& settings);
 
 // Specific resistance eps = E / (m g d); nullopt when the distance is under 1 cm or inputs are not
 // positive and finite.

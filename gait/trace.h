@@ -29,6 +29,20 @@ struct TrialRequest {
   double sample_rate_hz = 0.0;
 };
 
+// An on-board IMU's reading of the body's vertical acceleration (gait/imu.h: world frame, gravity
+// removed) at its own rate: what a trial without motion capture scores its harmonic score from.
+struct ImuTrace {
+  double sample_rate_hz = 0.0;
+  std::vector<double> t_s;           // reading times, s, on the trace's clock
+  std::vector<double> accel_z_mps2;  // vertical acceleration, m/s^2
+};
+
+// Where a trial's height spectrum came from: the trace's heights (motion capture, or the simulator's
+// track) or an IMU's vertical acceleration. A study's cost.height_source names one; "" on the wire is an
+// agent from before IMUs, which measures heights.
+inline constexpr const char* kHeightSources[] = {"mocap", "imu"};
+inline bool IsHeightSource(const std::string& name) { return name == "mocap" || name == "imu"; }
+
 enum class OutcomeKind { kCompleted, kFailed, kAborted };
 
 // "completed" / "failed" / "aborted": the outcome's name on the wire, in outboxes and in messages.
@@ -57,6 +71,9 @@ struct TrialOutcome {
   // trace.max_feedback_lag_s (drivers or an emulator behind real time: states late or missing), [0, 1];
   // nullopt when not measured (simulation). A study marks a trial above its trial.max_late_feedback_fraction.
   std::optional<double> late_feedback_fraction;
+  // kHeightSources: "imu" when the heights are absent (trace.z_m empty) and imu holds the acceleration.
+  std::string height_source = "mocap";
+  ImuTrace imu;  // empty unless height_source is "imu"
 };
 
 // energy_j's sources: the battery's electrical energy (sensor_msgs/BatteryState), the joints' mechanical

@@ -203,6 +203,10 @@ struct Wire<TrialResultMsg> {
     c->energy_source = Borrow(outcome.energy_source);
     c->has_late_feedback = outcome.late_feedback_fraction.has_value();
     c->late_feedback_fraction = outcome.late_feedback_fraction.value_or(0.0);
+    c->height_source = Borrow(outcome.height_source);
+    c->imu_rate_hz = outcome.imu.sample_rate_hz;
+    c->imu_t_s = Borrow(outcome.imu.t_s);
+    c->imu_accel_z = Borrow(outcome.imu.accel_z_mps2);
   }
   static TrialResultMsg FromWire(const C& c) {
     TrialResultMsg m;
@@ -219,6 +223,9 @@ struct Wire<TrialResultMsg> {
     outcome.timing_jitter_s = c.timing_jitter_s;
     outcome.energy_source = Copy(c.energy_source);
     if (c.has_late_feedback) outcome.late_feedback_fraction = c.late_feedback_fraction;
+    outcome.height_source = Copy(c.height_source);
+    if (outcome.height_source.empty()) outcome.height_source = "mocap";
+    outcome.imu = ImuTrace{c.imu_rate_hz, Copy(c.imu_t_s), Copy(c.imu_accel_z)};
     return m;
   }
 };

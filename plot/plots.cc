@@ -48,6 +48,22 @@ Result<Trace> TraceOf(const json& answer) {
   return trace;
 }
 
+// An IMU trial's acceleration ("imu" of the answer); nullopt for a trial scored from heights.
+Result<std::optional<ImuTrace>> ImuOf(const json& answer) {
+  if (!answer.contains("imu")) return std::optional<ImuTrace>();
+  const json& stored = answer.at("imu");
+  ImuTrace imu;
+  Result<double> rate = NumberAt(stored, "sample_rate_hz", "the IMU samples");
+  if (!rate.ok()) return rate.status();
+  imu.sample_rate_hz = *rate;
+  for (auto [key, out] : {std::pair{"t_s", &imu.t_s}, std::pair{"accel_z_mps2", &imu.accel_z_mps2}}) {
+    Result<std::vector<double>> values = Numbers(stored, key, "the IMU samples");
+    if (!values.ok()) return values.status();
+    *out = std::move(values).value();
+  }
+  return std::optional<ImuTrace>(std::move(imu));
+}
+
 // "trial 12 (#3) of study qrhex": the trial as its plots name it.
 std::string TrialName(const json& answer) {
   const json& trial = answer.value("trial", json::object());
@@ -102,7 +118,13 @@ Result<Scored> SpectrumOfAnswer(const json& answer) {
     if (!known) return Status::InvalidArgument("the cost settings' taper must be \"none\" or \"hann\", got " + taper->dump());
     settings.taper = *known;
   }
-  Result<HeightSpectrum> spectrum = SpectrumOfTrace(*trace, *frequency, settings);
+  Result<std::optional<ImuTrace>> imu = ImuOf(answer);
+  if (!imu.ok()) return imu.status();
+  // An IMU trial's spectrum is the one its cost was scored from: the height's, from the acceleration.
+  Result<HeightSpectrum> spectrum =
+      imu->has_value()
+          ? SpectrumOfAcceleration((*imu)->t_s, (*imu)->accel_z_mps2, (*imu)->sample_rate_hz, *frequency, settings)
+          : SpectrumOfTrace(*trace, *frequency, settings);
   if (!spectrum.ok()) return spectrum.status().Prefixed(TrialName(answer) + ": ");
   return Scored{std::move(spectrum).value(), *frequency};
 }
@@ -135,13 +157,23 @@ Result<Figure> TraceFigure(const json& answer) {
   figure.title = "Body height and track of " + TrialName(answer);
   figure.subtitle = Point(answer) + "; " + CostText(trial);
   const double settle_s = settings.value("settle_s", 0.0);
-  for (auto [values, label, name, colour] :
-       {std::tuple{&trace->z_m, "height z (m)", "z", "#1f77b4"}, std::tuple{&trace->x_m, "forward x (m)", "x", "#2ca02c"},
-        std::tuple{&trace->y_m, "lateral y (m)", "y", "#9467bd"}}) {
+  Result<std::optional<ImuTrace>> imu = ImuOf(answer);
+  if (!imu.ok()) return imu.status();
+  for (auto [times, values, label, name, colour] :
+       {std::tuple{&trace->t_s, &trace->z_m, "height z (m)", "z", "#1f77b4"},
+        std::tuple{&trace->t_s, &trace->x_m, "forward x (m)", "x", "#2ca02c"},
+        std::tuple{&trace->t_s, &trace->y_m, "lateral y (m)", "y", "#9467bd"}}) {
+    // An IMU trial has no heights: its vertical acceleration takes the height's panel.
+    if (values == &trace->z_m && imu->has_value()) {
+      times = &(*imu)->t_s;
+      values = &(*imu)->accel_z_mps2;
+      label = "vertical acceleration, IMU (m/s^2)";
+      name = "a_z";
+    }
     Panel panel;
     panel.x_label = "time since the trial started (s)";
     panel.y_label = label;
-    panel.lines.push_back({name, trace->t_s, *values, colour});
+    panel.lines.push_back({name, *times, *values, colour});
     panel.vlines.push_back({settle_s, "settle " + Number(settle_s) + " s"});
     figure.panels.push_back(std::move(panel));
   }

@@ -62,6 +62,7 @@ json TrialJson(const TrialRow& trial, const std::vector<std::string>& names) {
   row["timing_jitter_s"] = has ? json(m.timing_jitter_s) : json(nullptr);
   row["energy_source"] = has && !m.energy_source.empty() ? json(m.energy_source) : json(nullptr);
   row["late_feedback_fraction"] = Optional(m.late_feedback_fraction);
+  row["height_source"] = has ? json(m.height_source) : json(nullptr);
   return row;
 }
 
@@ -397,7 +398,9 @@ Result<json> TraceJson(storage::ServerStore* store, std::int64_t trial_id) {
   if (!config.ok()) return Status::Corruption("study '" + study.name + "': stored config: " + config.message());
   const BuehlerGait gait = config->GaitAt(trial.parameters);
   const Trace& samples = **trace;
-  return json{{"study", study.name},
+  Result<std::optional<ImuTrace>> imu = store->LoadImuTrace(trial_id);
+  if (!imu.ok()) return imu.status();
+  json out{{"study", study.name},
               {"parameter_names", config->ParameterNames()},
               {"trial", TrialJson(trial, ParameterNames(study))},
               {"gait", {{"frequency_hz", gait.frequency_hz},
@@ -416,6 +419,10 @@ Result<json> TraceJson(storage::ServerStore* store, std::int64_t trial_id) {
                          {"z_m", samples.z_m},
                          {"x_m", samples.x_m},
                          {"y_m", samples.y_m}}}};
+  if (imu->has_value())
+    out["imu"] = {{"sample_rate_hz", (*imu)->sample_rate_hz}, {"samples", (*imu)->t_s.size()}, {"t_s", (*imu)->t_s},
+                  {"accel_z_mps2", (*imu)->accel_z_mps2}};
+  return out;
 }
 
 Result<json> TrialOnlyJson(storage::ServerStore* store, std::int64_t trial_id) {

@@ -226,7 +226,8 @@ std::string Trials(const json& answer, bool csv) {
   if (csv) {
     // Columns added later go at the end, so scripts that read the older ones by position keep working.
     header.insert(header.end(), {"issued_unix_ms", "finished_unix_ms", "reason", "deadline_unix_ms", "retry_of",
-                                 "timing_jitter_s", "source", "energy_source", "late_feedback_fraction"});
+                                 "timing_jitter_s", "source", "energy_source", "late_feedback_fraction",
+                                 "height_source"});
   } else {
     header.insert(header.end(), {"finished", "reason"});
   }
@@ -253,6 +254,8 @@ std::string Trials(const json& answer, bool csv) {
       row.push_back(source);
       row.push_back(trial.value("energy_source", json(nullptr)).is_null() ? "" : Text(trial.at("energy_source")));
       row.push_back(Number(trial.value("late_feedback_fraction", json(nullptr)), format));
+      const json height_source = trial.value("height_source", json(nullptr));
+      row.push_back(height_source.is_string() ? height_source.get<std::string>() : "");
     }
     rows.push_back(row);
   }

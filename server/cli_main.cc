@@ -44,6 +44,7 @@ struct CliOptions {
   double timeout_s = 5.0;
   bool json_output = false;
   bool csv_output = false;
+  bool imu_output = false;  // trace --imu: the IMU's samples instead of the track
   int posterior_top = 10;
   bool posterior_all = false;
 };
@@ -248,6 +249,8 @@ void AddTraceAndPlotCommands(CLI::App& app, CliOptions* cli, Command* command) {
   command->trace = app.add_subcommand("trace", "one trial's stored samples (t_s, z_m, x_m, y_m), as CSV or --json");
   command->trace->add_option("TRIAL_ID", command->trial_id, "trial id (see `gaitopt trials`)")->required()->check(CLI::PositiveNumber);
   command->trace->add_flag("--csv", cli->csv_output, "print CSV (the default)");
+  command->trace->add_flag("--imu", cli->imu_output,
+                           "an IMU trial's acceleration instead: CSV t_s,accel_z_mps2 at the IMU's rate");
   command->plot = app.add_subcommand("plot", "write a plot as SVG: trace, fft, history, regret, posterior or parallel")
                       ->require_subcommand(1);
   const auto output = [command](CLI::App* sub) {
@@ -312,7 +315,7 @@ struct Request {
   json body = json::object();
 };
 
-std::string TraceCsv(const json& answer);
+std::string TraceCsv(const json& answer, bool imu);
 
 // --since: "2026-12-16T14:00:00Z" (UTC; the Z may be left out), unix milliseconds, or "30m", "2h", "1d"
 // (that long ago).
@@ -441,7 +444,12 @@ int AskAndPrint(const gaitopt::program::ProgramOptions& program, const CliOption
     if (cli.json_output) {
       std::cout << answer->dump(2) << "\n";
     } else if (request.verb == "trace") {
-      std::cout << TraceCsv(*answer);
+      if (cli.imu_output && !answer->contains("imu")) {
+        std::cerr << "gaitopt: trial " << answer->at("trial").value("id", json(0)).dump()
+                  << " was not scored from an IMU: it has no IMU samples (its heights: trace without --imu)\n";
+        return 1;
+      }
+      std::cout << TraceCsv(*answer, cli.imu_output);
     } else {
       std::cout << gaitopt::server::FormatAnswer(request.verb, *answer, cli.csv_output);
     }
@@ -568,15 +576,29 @@ int Watch(const gaitopt::program::ProgramOptions& program, const CliOptions& cli
   }
 }
 
-// One trial's samples as CSV, every stored digit kept (17 significant digits round-trip a double).
-std::string TraceCsv(const json& answer) {
-  const json& trace = answer.at("trace");
+// One trial's samples as CSV, every stored digit kept (17 significant digits round-trip a double). An IMU
+// trial's track has no heights (z_m left empty); with imu, its acceleration at the IMU's rate instead.
+std::string TraceCsv(const json& answer, bool imu) {
   std::ostringstream out;
-  out << "t_s,z_m,x_m,y_m\n";
   char line[128];
+  if (imu) {
+    const json& samples = answer.at("imu");
+    out << "t_s,accel_z_mps2\n";
+    for (std::size_t i = 0; i < samples.at("t_s").size(); ++i) {
+      std::snprintf(line, sizeof line, "%.17g,%.17g\n", samples.at("t_s")[i].get<double>(),
+                    samples.at("accel_z_mps2")[i].get<double>());
+      out << line;
+    }
+    return out.str();
+  }
+  const json& trace = answer.at("trace");
+  const json& z = trace.at("z_m");
+  out << "t_s,z_m,x_m,y_m\n";
   for (std::size_t i = 0; i < trace.at("t_s").size(); ++i) {
-    std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g,%.17g\n", trace.at("t_s")[i].get<double>(),
-                  trace.at("z_m")[i].get<double>(), trace.at("x_m")[i].get<double>(), trace.at("y_m")[i].get<double>());
+    char height[32] = "";
+    if (i < z.size()) std::snprintf(height, sizeof height, "%.17g", z[i].get<double>());
+    std::snprintf(line, sizeof line, "%.17g,%s,%.17g,%.17g\n", trace.at("t_s")[i].get<double>(), height,
+                  trace.at("x_m")[i].get<double>(), trace.at("y_m")[i].get<double>());
     out << line;
   }
   return out.str();

@@ -647,21 +647,67 @@ ResultDecision Scheduler::Reject(const TrialResult& result, std::optional<std::i
   return decision;
 }
 
+// An IMU trial's acceleration: at a rate of 50 Hz to 4 kHz, finite, on the trial's clock (from within a
+// sample of 0, increasing, spanning the duration within two samples). Anything else carries none.
+Status Scheduler::ValidateImu(const ImuTrace& imu, bool expected, const StudyConfig& config) const {
+  if (!expected) {
+    if (!imu.t_s.empty() || !imu.accel_z_mps2.empty())
+      return Status::InvalidArgument("a motion-capture trial carries IMU samples");
+    return Status::Ok();
+  }
+  constexpr double kMinImuRateHz = 50.0, kMaxImuRateHz = 4000.0;
+  if (!(imu.sample_rate_hz >= kMinImuRateHz && imu.sample_rate_hz <= kMaxImuRateHz))
+    return Status::InvalidArgument("IMU rate " + FormatNumber(imu.sample_rate_hz) + " Hz is outside [50, 4000] Hz");
+  if (imu.t_s.size() != imu.accel_z_mps2.size())
+    return Status::InvalidArgument("IMU t_s has " + std::to_string(imu.t_s.size()) + " samples, accel_z " +
+                                   std::to_string(imu.accel_z_mps2.size()));
+  const auto expected_samples = static_cast<std::size_t>(std::llround(config.trial.duration_s * imu.sample_rate_hz));
+  const double period = 1.0 / imu.sample_rate_hz;
+  if (imu.t_s.size() + 2 < expected_samples || imu.t_s.size() > expected_samples + 2)
+    return Status::InvalidArgument("IMU has " + std::to_string(imu.t_s.size()) + " samples, expected " +
+                                   std::to_string(expected_samples) + " (duration x IMU rate)");
+  for (const auto& [values, name] : {std::pair{&imu.t_s, "IMU t_s"}, std::pair{&imu.accel_z_mps2, "IMU accel_z"}})
+    if (Status finite = CheckFinite(*values, name); !finite.ok()) return finite;
+  for (std::size_t i = 1; i < imu.t_s.size(); ++i)
+    if (!(imu.t_s[i] > imu.t_s[i - 1])) return Status::InvalidArgument("IMU t_s is not increasing at " + std::to_string(i));
+  if (std::abs(imu.t_s.front()) > period)
+    return Status::InvalidArgument("IMU t_s starts at " + FormatNumber(imu.t_s.front()) +
+                                   " s; a trial's clock starts at 0 (within one sample, " + FormatNumber(period) + " s)");
+  const double span = imu.t_s.back() - imu.t_s.front(), expected_span = (static_cast<double>(imu.t_s.size()) - 1.0) * period;
+  if (std::abs(span - expected_span) > 2.0 * period)
+    return Status::InvalidArgument("IMU t_s spans " + FormatNumber(span) + " s, its " + std::to_string(imu.t_s.size()) +
+                                   " samples at " + FormatNumber(imu.sample_rate_hz) + " Hz span " +
+                                   FormatNumber(expected_span) + " s");
+  return Status::Ok();
+}
+
 Status Scheduler::ValidateTrace(const TrialResult& result, const StudyConfig& config) const {
   const Trace& trace = result.outcome.trace;
   const double rate = config.trial.sample_rate_hz;
   if (!(std::abs(trace.sample_rate_hz - rate) <= 1e-9 * rate))
     return Status::InvalidArgument("sample rate " + FormatNumber(trace.sample_rate_hz) + " Hz, the study asks for " + FormatNumber(rate) +
                          " Hz");
+  // The study says where S comes from; a trial from another source would mix two costs in one model.
+  const std::string& height_source = result.outcome.height_source;
+  if (!IsHeightSource(height_source))
+    return Status::InvalidArgument("height_source '" + height_source.substr(0, 64) + "' is not mocap or imu");
+  if (height_source != config.cost.height_source)
+    return Status::InvalidArgument("the trial's height source is " + height_source + ", the study's cost.height_source is " +
+                                   config.cost.height_source);
+  const bool imu = height_source == "imu";
   const auto expected = static_cast<std::size_t>(std::llround(config.trial.duration_s * rate));
-  if (trace.z_m.size() != expected)
-    return Status::InvalidArgument("trace has " + std::to_string(trace.z_m.size()) + " samples, expected " +
+  if (trace.t_s.size() != expected)
+    return Status::InvalidArgument("trace has " + std::to_string(trace.t_s.size()) + " samples, expected " +
                          std::to_string(expected) + " (duration x sample rate)");
-  if (trace.t_s.size() != expected || trace.x_m.size() != expected || trace.y_m.size() != expected)
-    return Status::InvalidArgument("trace vectors t_s, z_m, x_m, y_m differ in length");
+  if (imu && !trace.z_m.empty())
+    return Status::InvalidArgument("an IMU trial's trace has no heights, but z_m has " + std::to_string(trace.z_m.size()));
+  if ((!imu && trace.z_m.size() != expected) || trace.x_m.size() != expected || trace.y_m.size() != expected)
+    return Status::InvalidArgument(imu ? "trace vectors t_s, x_m, y_m differ in length"
+                                       : "trace vectors t_s, z_m, x_m, y_m differ in length");
   for (const auto& [values, name] : {std::pair{&trace.t_s, "t_s"}, std::pair{&trace.z_m, "z_m"},
                                      std::pair{&trace.x_m, "x_m"}, std::pair{&trace.y_m, "y_m"}})
     if (Status finite = CheckFinite(*values, name); !finite.ok()) return finite;
+  if (Status valid = ValidateImu(result.outcome.imu, imu, config); !valid.ok()) return valid;
   for (std::size_t i = 1; i < trace.t_s.size(); ++i)
     if (!(trace.t_s[i] > trace.t_s[i - 1])) return Status::InvalidArgument("trace t_s is not increasing at " + std::to_string(i));
   // The clock of a trace is the trial's: it starts at 0 and spans the duration. A wall-clock t_s would
@@ -737,7 +783,10 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   const StudyConfig& config = runtime->config;
   if (Status valid = ValidateTrace(result, config); !valid.ok())
     return Reject(result, trial.study_id, valid.message(), now_unix_ms);
-  Result<GaitMetrics> scored = ScoreTrace(result.outcome.trace, config.GaitAt(trial.parameters).frequency_hz, config.cost);
+  const double frequency_hz = config.GaitAt(trial.parameters).frequency_hz;
+  const bool from_imu = config.cost.height_source == "imu";
+  Result<GaitMetrics> scored = from_imu ? ScoreImuTrial(result.outcome.trace, result.outcome.imu, frequency_hz, config.cost)
+                                        : ScoreTrace(result.outcome.trace, frequency_hz, config.cost);
   if (!scored.ok()) return Reject(result, trial.study_id, "cannot score the trace: " + scored.message(), now_unix_ms);
   storage::TrialMetrics metrics;
   metrics.cost = scored->cost;
@@ -750,6 +799,7 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   metrics.timing_jitter_s = result.outcome.timing_jitter_s;
   metrics.energy_source = result.outcome.energy_source;
   metrics.late_feedback_fraction = result.outcome.late_feedback_fraction;
+  metrics.height_source = config.cost.height_source;
   if (metrics.late_feedback_fraction && *metrics.late_feedback_fraction > config.trial.max_late_feedback_fraction) {
     char note[200];
     std::snprintf(note, sizeof note,
@@ -758,7 +808,7 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
                   100.0 * *metrics.late_feedback_fraction, 100.0 * config.trial.max_late_feedback_fraction);
     metrics.note = note;
   }
-  Result<bool> completed = store_->CompleteTrial(trial.id, metrics, result.outcome.trace, now_unix_ms);
+  Result<bool> completed = store_->CompleteTrial(trial.id, metrics, result.outcome.trace, now_unix_ms, result.outcome.imu);
   if (!completed.ok())
     return IsPassing(completed.code())
                ? Defer(result, trial.study_id, "could not store the result yet: " + completed.message(), now_unix_ms)

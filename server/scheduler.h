@@ -190,6 +190,7 @@ class Scheduler {
                             std::int64_t now_unix_ms);
   void Abandon(const storage::TrialRow& trial, const std::string& reason, std::int64_t now_unix_ms);
   Status ValidateTrace(const TrialResult& result, const StudyConfig& config) const;
+  Status ValidateImu(const ImuTrace& imu, bool expected, const StudyConfig& config) const;
   // A result that could not be stored for a passing reason: told to retry, its lease held.
   ResultDecision Defer(const TrialResult& result, std::int64_t study_id, const std::string& reason,
                        std::int64_t now_unix_ms);

@@ -1,6 +1,7 @@
 #include "sim-agent/sim_body.h"
 
 #include <chrono>
+#include <cmath>
 #include <thread>
 
 namespace gaitopt::sim {
@@ -13,16 +14,46 @@ TrialOutcome Failed(const std::string& reason) {
   return outcome;
 }
 
+// Every stride-th sample of a trace recorded at a whole multiple of the wanted rate.
+Trace EveryNth(const Trace& fine, std::size_t stride, double rate_hz) {
+  Trace coarse;
+  coarse.sample_rate_hz = rate_hz;
+  for (std::size_t k = 0; k < fine.t_s.size(); k += stride) {
+    coarse.t_s.push_back(fine.t_s[k]);
+    coarse.x_m.push_back(fine.x_m[k]);
+    coarse.y_m.push_back(fine.y_m[k]);
+    coarse.z_m.push_back(fine.z_m[k]);
+  }
+  return coarse;
+}
+
+// rate_hz / base_hz when it is a whole number >= 1, else 0.
+std::size_t WholeRatio(double rate_hz, double base_hz) {
+  const double ratio = rate_hz / base_hz;
+  return ratio >= 1.0 && std::abs(ratio - std::round(ratio)) < 1e-9 ? static_cast<std::size_t>(std::llround(ratio)) : 0;
+}
+
 }  // namespace
 
-SimBody::SimBody(const ModelParams& params, double pace, std::optional<RealityGapOptions> gap)
-    : params_(params), model_(params), pace_(pace) {
+SimBody::SimBody(const ModelParams& params, double pace, std::optional<RealityGapOptions> gap, std::optional<SimImu> imu)
+    : params_(params), model_(params), pace_(pace), imu_(imu) {
   if (gap) gap_.emplace(*gap);
 }
 
 TrialOutcome SimBody::RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) {
   TrialOutcome outcome;
   const TrialSpec spec{request.gait, request.duration_s, request.sample_rate_hz};
+  // With an IMU the model records at its rate; the trace keeps every stride-th sample.
+  TrialSpec recorded = gap_ ? gap_->CaptureSpec(spec) : spec;
+  std::size_t stride = 1;
+  if (imu_) {
+    stride = WholeRatio(imu_->rate_hz, recorded.sample_rate_hz);
+    if (stride == 0)
+      return Failed("the IMU's rate " + std::to_string(imu_->rate_hz) + " Hz is not a whole multiple of the trace's " +
+                    std::to_string(recorded.sample_rate_hz) + " Hz");
+    recorded.sample_rate_hz = imu_->rate_hz;
+  }
+  const std::uint64_t trial_index = trials_run_++;
   // With the reality gap, this trial's robot is a fresh perturbation of the model.
   std::optional<QrhexModel> perturbed;
   TrialPerturbation perturbation;
@@ -33,9 +64,9 @@ TrialOutcome SimBody::RunTrial(const TrialRequest& request, const std::atomic<bo
     const ModelParams params = RealityGap::Apply(params_, perturbation);
     if (std::string why; !params.Valid(&why)) return Failed("reality gap: perturbed model: " + why);
     model = &perturbed.emplace(params);
-    started = model->Start(gap_->CaptureSpec(spec), perturbation.start_offset_rad);
+    started = model->Start(recorded, perturbation.start_offset_rad);
   } else {
-    started = model->Start(spec);
+    started = model->Start(recorded);
   }
   if (!started.ok()) return Failed(started.message());
   // Integrate in slices so a stop request (and pacing) is honoured within a slice.
@@ -54,7 +85,20 @@ TrialOutcome SimBody::RunTrial(const TrialRequest& request, const std::atomic<bo
   Result<TrialRecord> record = model->Finish();
   if (!record.ok()) return Failed(record.message());
   outcome.kind = OutcomeKind::kCompleted;
+  if (imu_) {
+    Result<std::vector<ImuSample>> readings =
+        SimulateImu(record->trace, record->pitch_rad, imu_->noise, imu_->seed + trial_index);
+    if (!readings.ok()) return Failed(readings.message());
+    Result<std::vector<double>> accel = VerticalAccelerations(*readings);
+    if (!accel.ok()) return Failed(accel.message());
+    outcome.height_source = "imu";
+    outcome.imu.sample_rate_hz = imu_->rate_hz;
+    outcome.imu.accel_z_mps2 = std::move(accel).value();
+    for (const ImuSample& reading : *readings) outcome.imu.t_s.push_back(reading.t_s);
+    record->trace = EveryNth(record->trace, stride, imu_->rate_hz / static_cast<double>(stride));
+  }
   outcome.trace = gap_ ? gap_->FinishTrial(*record, spec) : std::move(record->trace);
+  if (imu_) outcome.trace.z_m.clear();  // no motion capture: the heights are not measured
   outcome.energy_j = record->energy_j;
   outcome.energy_source = "model-electrical";
   outcome.mass_kg = record->mass_kg;

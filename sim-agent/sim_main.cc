@@ -30,6 +30,8 @@ struct RunOptions {
   int jobs = 1;
   std::string model_file;                       // empty: the compiled defaults (= deploy/models/qrhex.json)
   std::optional<std::uint64_t> reality_gap_seed;  // set: every agent is a perturbed "physical" robot
+  double imu_rate_hz = 0.0;                       // > 0: trials reported from a simulated IMU (SimImu)
+  bool imu_noise_free = false;
 };
 
 // Runs one agent to the end; returns its exit status.
@@ -88,7 +90,14 @@ Agents MakeAgents(const RunOptions& run, const gaitopt::agent::AgentOptions& opt
       gap.emplace();
       gap->seed = *run.reality_gap_seed + static_cast<std::uint64_t>(job - 1);
     }
-    agents.bodies.push_back(std::make_unique<gaitopt::sim::SimBody>(params, run.pace, gap));
+    std::optional<gaitopt::sim::SimImu> imu;
+    if (run.imu_rate_hz > 0.0) {
+      imu.emplace();
+      imu->rate_hz = run.imu_rate_hz;
+      if (run.imu_noise_free) imu->noise = gaitopt::sim::ImuNoise{0, 0, 0, 0, 0, 0, 0, 0};
+      imu->seed = (run.reality_gap_seed.value_or(0) + static_cast<std::uint64_t>(job)) * 1000003ULL;
+    }
+    agents.bodies.push_back(std::make_unique<gaitopt::sim::SimBody>(params, run.pace, gap, imu));
   }
   return agents;
 }
@@ -165,6 +174,12 @@ int main(int argc, char** argv) {
                  "run a perturbed \"physical\" robot seeded with SEED (battery shift, motor heating, friction, "
                  "leg-angle jitter, motion-capture noise); with --jobs, agent k uses SEED + k - 1")
       ->type_name("SEED");
+  app.add_option("--imu-rate", run.imu_rate_hz,
+                 "report each trial as a robot without motion capture does, for a study with cost.height_source "
+                 "\"imu\": the planar track and a simulated on-board IMU's vertical acceleration at this rate, Hz (a "
+                 "whole multiple of the trial's sample rate; 0 = heights, as motion capture)")
+      ->check(CLI::Range(0.0, 4000.0));
+  app.add_flag("--imu-noise-free", run.imu_noise_free, "with --imu-rate: the IMU's true readings (no noise, bias or attitude error)");
   gaitopt::program::AddProgramOptions(app, &program);
   // The subcommands take the program options too, so they may come before or after the subcommand.
   const gaitopt::sim::Subcommand calibrate = gaitopt::sim::AddCalibrateCommand(app, program);

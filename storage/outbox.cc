@@ -39,6 +39,8 @@ Result<OutboxEntry> ReadEntry(const Statement& r) {
   entry.sent_count = static_cast<int>(r.Int(15));
   entry.outcome.energy_source = r.Text(16);
   entry.outcome.late_feedback_fraction = r.OptionalDouble(17);
+  entry.outcome.height_source = r.Text(18);
+  entry.outcome.imu = ImuTrace{r.Double(19), r.Doubles(20), r.Doubles(21)};
   return entry;
 }
 
@@ -62,21 +64,26 @@ Status Outbox::Put(const OutboxEntry& entry) {
   const Trace& trace = entry.outcome.trace;
   const std::string t = EncodeDoubles(trace.t_s), z = EncodeDoubles(trace.z_m);
   const std::string x = EncodeDoubles(trace.x_m), y = EncodeDoubles(trace.y_m);
+  const ImuTrace& imu = entry.outcome.imu;
+  const std::string imu_t = EncodeDoubles(imu.t_s), imu_a = EncodeDoubles(imu.accel_z_mps2);
   return db_->Run(
       "INSERT OR IGNORE INTO outbox (trial_id, agent_id, study, lease_token, outcome, reason, sample_rate_hz, t_s, "
-      "z_m, x_m, y_m, energy_j, mass_kg, timing_jitter_s, created_unix_ms, energy_source, late_feedback_fraction) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+      "z_m, x_m, y_m, energy_j, mass_kg, timing_jitter_s, created_unix_ms, energy_source, late_feedback_fraction, "
+      "height_source, imu_rate_hz, imu_t_s, imu_accel_z) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
       entry.trial_id, entry.agent_id, entry.study, entry.lease_token, OutcomeKindName(entry.outcome.kind),
       entry.outcome.reason, trace.sample_rate_hz, BlobView{t.data(), t.size()}, BlobView{z.data(), z.size()},
       BlobView{x.data(), x.size()}, BlobView{y.data(), y.size()}, entry.outcome.energy_j, entry.outcome.mass_kg,
-      entry.timing_jitter_s, entry.created_unix_ms, entry.outcome.energy_source, entry.outcome.late_feedback_fraction);
+      entry.timing_jitter_s, entry.created_unix_ms, entry.outcome.energy_source, entry.outcome.late_feedback_fraction,
+      entry.outcome.height_source, imu.sample_rate_hz, BlobView{imu_t.data(), imu_t.size()},
+      BlobView{imu_a.data(), imu_a.size()});
 }
 
 Result<std::vector<OutboxEntry>> Outbox::Pending() {
   Result<Statement*> query = db_->Bound(
       "SELECT trial_id, agent_id, study, lease_token, outcome, reason, sample_rate_hz, t_s, z_m, x_m, y_m, "
-      "energy_j, mass_kg, timing_jitter_s, created_unix_ms, sent_count, energy_source, late_feedback_fraction "
-      "FROM outbox WHERE acked_unix_ms IS NULL "
+      "energy_j, mass_kg, timing_jitter_s, created_unix_ms, sent_count, energy_source, late_feedback_fraction, "
+      "height_source, imu_rate_hz, imu_t_s, imu_accel_z FROM outbox WHERE acked_unix_ms IS NULL "
       "ORDER BY created_unix_ms, trial_id");
   if (!query.ok()) return query.status();
   return detail::QueryAll(*query, ReadEntry);

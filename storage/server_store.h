@@ -24,7 +24,7 @@ class Database;
 class Transaction;
 }
 
-inline constexpr int kSchemaVersion = 10;
+inline constexpr int kSchemaVersion = 11;
 
 enum class TrialState { kIssued, kCompleted, kFailed, kAbandoned };
 const char* TrialStateName(TrialState state);  // "issued", "completed", "failed", "abandoned"
@@ -76,6 +76,7 @@ struct TrialMetrics {
   std::string energy_source;                    // v10: what energy_j measures (TrialOutcome), "" for none
   std::optional<double> late_feedback_fraction;  // v10: NULL when not measured
   std::string note;  // stored as the completed trial's reason: "" or why its data is suspect
+  std::string height_source = "mocap";  // v11: kHeightSources; "imu": the trace has no heights
 };
 
 struct TrialRow {
@@ -215,11 +216,12 @@ class ServerStore {
   Result<std::optional<TrialRow>> FindTrialForRequest(const std::string& agent_id, std::int64_t request_seq);
   Result<std::vector<TrialRow>> IssuedTrials();  // every study
 
-  // Completes an issued trial: metrics, trace, state, event and (when the budget is reached) the study's
-  // state, in one transaction. Returns true when this completion finished the study. Fails, changing
-  // nothing, when the trial is not issued.
+  // Completes an issued trial: metrics, trace (and, for metrics.height_source "imu", the IMU's
+  // acceleration), state, event and (when the budget is reached) the study's state, in one transaction.
+  // Returns true when this completion finished the study. Fails, changing nothing, when the trial is not
+  // issued.
   Result<bool> CompleteTrial(std::int64_t trial_id, const TrialMetrics& metrics, const Trace& trace,
-                             std::int64_t now_unix_ms);
+                             std::int64_t now_unix_ms, const ImuTrace& imu = {});
   // Moves an issued trial to failed or abandoned with the reason, recording the event.
   Status EndTrial(std::int64_t trial_id, TrialState state, const std::string& reason, std::int64_t now_unix_ms);
   // Moves deadlines of the study's issued trials that are earlier than min_deadline_unix_ms up to it
@@ -238,7 +240,8 @@ class ServerStore {
   // Removes the study with its trials, traces, posteriors and calibrations; its events stay in the audit
   // log without the links to what is gone, and `event` records the deletion. One transaction.
   Status DeleteStudy(std::int64_t study_id, const EventRow& event);
-  Result<std::optional<Trace>> LoadTrace(std::int64_t trial_id);
+  Result<std::optional<Trace>> LoadTrace(std::int64_t trial_id);  // z_m is empty for an IMU trial
+  Result<std::optional<ImuTrace>> LoadImuTrace(std::int64_t trial_id);  // an IMU trial's only
 
   // The queue of gaits to run next, with its event; QueuedGaits lists a study's, oldest first.
   Result<QueuedGait> EnqueueGait(const QueuedGait& gait, const EventRow& event);

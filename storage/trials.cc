@@ -142,7 +142,7 @@ Result<std::vector<TrialRow>> ServerStore::IssuedTrials() {
 }
 
 Result<bool> ServerStore::CompleteTrial(std::int64_t trial_id, const TrialMetrics& metrics, const Trace& trace,
-                                        std::int64_t now_unix_ms) {
+                                        std::int64_t now_unix_ms, const ImuTrace& imu) {
   Transaction transaction(db_.get());
   if (!transaction.begun().ok()) return transaction.begun();
   Result<std::pair<TrialRow, std::int64_t>> told = IssuedTrialForTell(trial_id);
@@ -152,10 +152,10 @@ Result<bool> ServerStore::CompleteTrial(std::int64_t trial_id, const TrialMetric
   if (Status ran = db_->Run(
           "UPDATE trials SET state = 'completed', finished_unix_ms = ?, tell_step = ?, cost = ?, speed_mps = ?, "
           "harmonic_score = ?, reward = ?, distance_m = ?, energy_j = ?, specific_resistance = ?, timing_jitter_s = ?, "
-          "energy_source = ?, late_feedback_fraction = ?, reason = ? WHERE id = ? AND state = 'issued'",
+          "energy_source = ?, late_feedback_fraction = ?, height_source = ?, reason = ? WHERE id = ? AND state = 'issued'",
           now_unix_ms, step, metrics.cost, metrics.speed_mps, metrics.harmonic_score, metrics.reward,
           metrics.distance_m, metrics.energy_j, metrics.specific_resistance, metrics.timing_jitter_s,
-          metrics.energy_source, metrics.late_feedback_fraction, metrics.note, trial_id);
+          metrics.energy_source, metrics.late_feedback_fraction, metrics.height_source, metrics.note, trial_id);
       !ran.ok())
     return ran;
 
@@ -163,11 +163,20 @@ Result<bool> ServerStore::CompleteTrial(std::int64_t trial_id, const TrialMetric
   const std::string x_blob = EncodeDoubles(trace.x_m), y_blob = EncodeDoubles(trace.y_m);
   if (Status ran = db_->Run(
           "INSERT INTO traces (trial_id, sample_rate_hz, samples, t_s, z_m, x_m, y_m) VALUES (?, ?, ?, ?, ?, ?, ?)",
-          trial_id, trace.sample_rate_hz, static_cast<std::int64_t>(trace.z_m.size()),
+          trial_id, trace.sample_rate_hz, static_cast<std::int64_t>(trace.t_s.size()),
           BlobView{t_blob.data(), t_blob.size()}, BlobView{z_blob.data(), z_blob.size()},
           BlobView{x_blob.data(), x_blob.size()}, BlobView{y_blob.data(), y_blob.size()});
       !ran.ok())
     return ran;
+  if (metrics.height_source == "imu") {
+    const std::string it_blob = EncodeDoubles(imu.t_s), ia_blob = EncodeDoubles(imu.accel_z_mps2);
+    if (Status ran = db_->Run(
+            "INSERT INTO imu_traces (trial_id, sample_rate_hz, samples, t_s, accel_z_mps2) VALUES (?, ?, ?, ?, ?)",
+            trial_id, imu.sample_rate_hz, static_cast<std::int64_t>(imu.t_s.size()),
+            BlobView{it_blob.data(), it_blob.size()}, BlobView{ia_blob.data(), ia_blob.size()});
+        !ran.ok())
+      return ran;
+  }
 
   char detail[160];
   std::snprintf(detail, sizeof(detail), "cost %.6g, speed %.4g m/s, harmonic score %.5g", metrics.cost,
@@ -319,10 +328,23 @@ Result<std::optional<Trace>> ServerStore::LoadTrace(std::int64_t trial_id) {
   if (!query.ok()) return query.status();
   return detail::QueryOne(*query, [trial_id](const Statement& row) -> Result<Trace> {
     Trace trace{row.Double(0), row.Doubles(1), row.Doubles(2), row.Doubles(3), row.Doubles(4)};
-    if (trace.t_s.size() != trace.z_m.size() || trace.x_m.size() != trace.z_m.size() ||
-        trace.y_m.size() != trace.z_m.size())
+    // An IMU trial's trace has no heights.
+    if ((!trace.z_m.empty() && trace.z_m.size() != trace.t_s.size()) || trace.x_m.size() != trace.t_s.size() ||
+        trace.y_m.size() != trace.t_s.size())
       return Status::Corruption("trial " + std::to_string(trial_id) + ": its stored trace vectors differ in length");
     return trace;
+  });
+}
+
+Result<std::optional<ImuTrace>> ServerStore::LoadImuTrace(std::int64_t trial_id) {
+  Result<Statement*> query =
+      db_->Bound("SELECT sample_rate_hz, t_s, accel_z_mps2 FROM imu_traces WHERE trial_id = ?", trial_id);
+  if (!query.ok()) return query.status();
+  return detail::QueryOne(*query, [trial_id](const Statement& row) -> Result<ImuTrace> {
+    ImuTrace imu{row.Double(0), row.Doubles(1), row.Doubles(2)};
+    if (imu.t_s.size() != imu.accel_z_mps2.size())
+      return Status::Corruption("trial " + std::to_string(trial_id) + ": its stored IMU vectors differ in length");
+    return imu;
   });
 }
 

@@ -130,6 +130,7 @@ void CheckTrialAndCost(Checker& c, const StudyConfig& config) {
     if (range.name == "frequency_hz") lowest_frequency = range.lower;
   c.Range("cost.window_hz", config.cost.window_hz, 0.0, lowest_frequency, true, true);
   c.Range("cost.noise_sd", config.noise_sd, 0.0, 1e6);
+  c.OneOf("cost.height_source", config.cost.height_source, {"mocap", "imu"});
   if (!c.failed() && config.cost.settle_s != trial.settle_s)
     c.Fail("cost.settle_s", "must equal trial.settle_s (" + FormatNumber(trial.settle_s) + "), got " +
                                 FormatNumber(config.cost.settle_s));
@@ -391,7 +392,7 @@ std::string StudyToJson(const StudyConfig& config) {
                    {"lease_grace_s", config.trial.lease_grace_s},
                    {"max_late_feedback_fraction", config.trial.max_late_feedback_fraction}};
   root["cost"] = {{"alpha", config.cost.alpha}, {"harmonics", config.cost.harmonics}, {"window_hz", config.cost.window_hz},
-                  {"taper", TaperName(config.cost.taper)}};
+                  {"taper", TaperName(config.cost.taper)}, {"height_source", config.cost.height_source}};
   if (config.noise_sd > 0.0) root["cost"]["noise_sd"] = config.noise_sd;
   if (config.prior_study) root["prior"] = {{"study", *config.prior_study}};
   return root.dump();

@@ -190,12 +190,13 @@ void ReadTrialAndCost(Reader& r, const json& root, StudyConfig* config) {
 
   const json cost = root.value("cost", json::object());
   if (!r.RequireObject(cost, "cost")) return;
-  r.RejectUnknown(cost, "cost", {"alpha", "harmonics", "window_hz", "taper", "noise_sd"});
+  r.RejectUnknown(cost, "cost", {"alpha", "harmonics", "window_hz", "taper", "height_source", "noise_sd"});
   const CostSettings cost_defaults;
   config->cost.alpha = r.Number(cost, "alpha", "cost", cost_defaults.alpha);
   config->cost.harmonics = r.Integer(cost, "harmonics", "cost", cost_defaults.harmonics);
   config->cost.settle_s = config->trial.settle_s;
   config->cost.window_hz = r.Number(cost, "window_hz", "cost", cost_defaults.window_hz);
+  config->cost.height_source = r.String(cost, "height_source", "cost", cost_defaults.height_source);
   const std::string taper = r.String(cost, "taper", "cost", std::string(TaperName(cost_defaults.taper)));
   if (std::optional<Taper> known = TaperFromName(taper)) {
     config->cost.taper = *known;

@@ -93,6 +93,7 @@ Result<TrialRow> ReadTrial(const Statement& row) {
     metrics.timing_jitter_s = row.OptionalDouble(22).value_or(0.0);
     metrics.energy_source = row.Text(24);
     metrics.late_feedback_fraction = row.OptionalDouble(25);
+    metrics.height_source = row.Text(26);
     metrics.note = trial.reason;
     trial.metrics = metrics;
   }

@@ -193,6 +193,18 @@ WHERE algorithm = 'ucl' AND json_valid(config_json)
 ALTER TABLE trials ADD COLUMN energy_source TEXT NOT NULL DEFAULT '';
 ALTER TABLE trials ADD COLUMN late_feedback_fraction REAL;
 )sql",
+    // v11: where a trial's height spectrum came from, and an IMU trial's vertical acceleration (its
+    // trace then has no heights: traces.z_m is empty).
+    R"sql(
+ALTER TABLE trials ADD COLUMN height_source TEXT NOT NULL DEFAULT 'mocap' CHECK (height_source IN ('mocap', 'imu'));
+CREATE TABLE imu_traces (
+  trial_id       INTEGER PRIMARY KEY REFERENCES trials(id),
+  sample_rate_hz REAL NOT NULL,
+  samples        INTEGER NOT NULL,
+  t_s            BLOB NOT NULL,
+  accel_z_mps2   BLOB NOT NULL
+);
+)sql",
 };
 
 inline constexpr const char* kOutboxMigrations[] = {
@@ -223,6 +235,13 @@ CREATE TABLE outbox (
     R"sql(
 ALTER TABLE outbox ADD COLUMN energy_source TEXT NOT NULL DEFAULT '';
 ALTER TABLE outbox ADD COLUMN late_feedback_fraction REAL;
+)sql",
+    // v3: an IMU trial's height source and vertical acceleration.
+    R"sql(
+ALTER TABLE outbox ADD COLUMN height_source TEXT NOT NULL DEFAULT 'mocap';
+ALTER TABLE outbox ADD COLUMN imu_rate_hz REAL NOT NULL DEFAULT 0;
+ALTER TABLE outbox ADD COLUMN imu_t_s BLOB NOT NULL DEFAULT x'';
+ALTER TABLE outbox ADD COLUMN imu_accel_z BLOB NOT NULL DEFAULT x'';
 )sql",
 };
 

@@ -8,8 +8,8 @@
 
 namespace gaitopt::fuzz {
 
-std::string FuzzStudyJson(const std::string& name) {
-  return nlohmann::json{
+std::string FuzzStudyJson(const std::string& name, bool imu) {
+  nlohmann::json study{
       {"name", name},
       {"algorithm", {{"name", "random"}, {"seed", 3}}},
       {"budget", 100000},
@@ -17,8 +17,9 @@ std::string FuzzStudyJson(const std::string& name) {
                  {{"name", "sweep_rad"}, {"lower", 0.3}, {"upper", 2.5}, {"steps", 5}}}},
       {"gait", {{"frequency_hz", 3.0}, {"offset_rad", 0.0}}},
       {"trial", {{"duration_s", 2.0}, {"sample_rate_hz", 50.0}, {"settle_s", 0.5}, {"lease_grace_s", 5.0}}},
-  }
-      .dump();
+  };
+  if (imu) study["cost"] = {{"height_source", "imu"}};
+  return study.dump();
 }
 
 FuzzServer::FuzzServer() {
@@ -34,7 +35,8 @@ FuzzServer::FuzzServer() {
   store_ = std::move(store).value();
   scheduler_ = std::make_unique<server::Scheduler>(store_.get());
   if (!scheduler_->Load(Now()).ok()) std::abort();
-  CreateStudy();
+  CreateStudy(false);
+  CreateStudy(true);
 }
 
 FuzzServer::~FuzzServer() {
@@ -44,21 +46,22 @@ FuzzServer::~FuzzServer() {
   std::filesystem::remove_all(dir_, ignored);
 }
 
-void FuzzServer::CreateStudy() {
-  study_ = "fuzz-" + std::to_string(++studies_made_);
-  Result<storage::StudyRow> created = scheduler_->CreateStudy(FuzzStudyJson(study_), Now());
+void FuzzServer::CreateStudy(bool imu) {
+  std::string& study = imu ? imu_study_ : study_;
+  study = (imu ? "fuzz-imu-" : "fuzz-") + std::to_string(++studies_made_);
+  Result<storage::StudyRow> created = scheduler_->CreateStudy(FuzzStudyJson(study, imu), Now());
   if (!created.ok()) {
     std::fprintf(stderr, "fuzz server: %s\n", created.message().c_str());
     std::abort();
   }
 }
 
-std::optional<storage::TrialRow> FuzzServer::IssueTrial() {
+std::optional<storage::TrialRow> FuzzServer::IssueTrial(bool imu) {
   for (int attempt = 0; attempt < 2; ++attempt) {
-    server::WorkDecision decision = scheduler_->RequestWork("fuzz", study_, ++request_seq_, Now());
+    server::WorkDecision decision = scheduler_->RequestWork("fuzz", study(imu), ++request_seq_, Now());
     if (decision.status == server::WorkStatus::kRun) return decision.trial;
     if (decision.status != server::WorkStatus::kStudyComplete) return std::nullopt;
-    CreateStudy();
+    CreateStudy(imu);
   }
   return std::nullopt;
 }

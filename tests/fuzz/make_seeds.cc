@@ -61,6 +61,20 @@ void TrialResultSeeds(const fs::path& dir) {
   TrialResult wall_clock = good;
   for (double& t : wall_clock.outcome.trace.t_s) t += 1.8e9;
   Write(dir, "wall-clock", wire::EncodeSample(wall_clock));
+  // Scored from an IMU: the track without heights and 2 s of vertical acceleration at 200 Hz.
+  TrialResult imu = good;
+  imu.outcome.trace.z_m.clear();
+  imu.outcome.height_source = "imu";
+  imu.outcome.imu.sample_rate_hz = 200.0;
+  for (int i = 0; i < 400; ++i) {
+    const double t = i / 200.0, w = 2.0 * std::numbers::pi * 6.0;
+    imu.outcome.imu.t_s.push_back(t);
+    imu.outcome.imu.accel_z_mps2.push_back(-0.01 * w * w * std::sin(w * t));
+  }
+  Write(dir, "imu", wire::EncodeSample(imu));
+  TrialResult imu_nan = imu;
+  imu_nan.outcome.imu.accel_z_mps2[123] = std::nan("");
+  Write(dir, "imu-nan", wire::EncodeSample(imu_nan));
   TrialResult failed;
   failed.outcome.kind = OutcomeKind::kFailed;
   failed.outcome.reason = "motor fault";

@@ -153,6 +153,52 @@ TEST(HarmonicScore, HannTaperIgnoresASlowDriftOfTheHeight) {
   }
 }
 
+// A trial scored from an IMU: S from the acceleration of the same gait whose heights MakeTrace records
+// (the heights' S but for the plain FFT's end jump), mu from the track alone;
+// the IMU's clock must agree with its rate.
+TEST(ScoreImuTrial, ScoresSFromTheAccelerationAndTheSpeedFromTheTrack) {
+  const Trace heights = MakeTrace(100.0, 3000, HarmonicHeight(3.4, 0.0, 1), 0.3, 0.05);
+  ImuTrace imu;
+  imu.sample_rate_hz = 500.0;
+  for (int k = 0; k < 15000; ++k) {
+    const double t = k / 500.0;
+    double a = 0.0;
+    for (int n = 1; n <= 4; ++n) {
+      const double w = 2.0 * std::numbers::pi * n * 3.4;
+      a -= (0.02 / n) * w * w * std::sin(w * t);
+    }
+    imu.t_s.push_back(t);
+    imu.accel_z_mps2.push_back(a);
+  }
+  Trace track = heights;
+  track.z_m.clear();
+  const CostSettings settings;
+  const Result<GaitMetrics> from_heights = ScoreTrace(heights, 3.4, settings);
+  const Result<GaitMetrics> from_imu = ScoreImuTrial(track, imu, 3.4, settings);
+  ASSERT_TRUE(from_heights.ok() && from_imu.ok()) << from_imu.message();
+  // The plain FFT also sees the heights' jump between the trace's ends, which no acceleration has
+  // (docs/RESULTS.md "Cost from an IMU"): within 5 % here, within 1 % with the Hann taper.
+  EXPECT_NEAR(from_imu->harmonic_score, from_heights->harmonic_score, 0.05 * from_heights->harmonic_score);
+  CostSettings hann = settings;
+  hann.taper = Taper::kHann;
+  const Result<GaitMetrics> hann_heights = ScoreTrace(heights, 3.4, hann), hann_imu = ScoreImuTrial(track, imu, 3.4, hann);
+  ASSERT_TRUE(hann_heights.ok() && hann_imu.ok());
+  EXPECT_NEAR(hann_imu->harmonic_score, hann_heights->harmonic_score, 0.01 * hann_heights->harmonic_score);
+  EXPECT_DOUBLE_EQ(from_imu->speed_mps, from_heights->speed_mps);
+  EXPECT_DOUBLE_EQ(from_imu->cost, -(0.5 * from_imu->speed_mps + 0.5 * from_imu->harmonic_score));
+  EXPECT_EQ(from_imu->harmonics_used, 10);
+
+  ImuTrace wrong_clock = imu;
+  wrong_clock.sample_rate_hz = 400.0;
+  EXPECT_TRUE(Mentions(ScoreImuTrial(track, wrong_clock, 3.4, settings).message(), "a wrong rate or clock"));
+  Trace short_track = track;
+  short_track.y_m.pop_back();
+  EXPECT_TRUE(Mentions(ScoreImuTrial(short_track, imu, 3.4, settings).message(), "different lengths"));
+  ImuTrace bad = imu;
+  bad.accel_z_mps2[77] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(Mentions(ScoreImuTrial(track, bad, 3.4, settings).message(), "accel_z[77]"));
+}
+
 TEST(CostSettings, TaperNamesRoundTrip) {
   for (Taper taper : {Taper::kNone, Taper::kHann}) EXPECT_EQ(TaperFromName(TaperName(taper)), taper);
   EXPECT_FALSE(TaperFromName("hamming").has_value());

@@ -28,6 +28,7 @@ gaitopt_integration_test(robot_safety 121)
 gaitopt_integration_test(robot_mocap_backends 131)
 gaitopt_integration_test(robot_check 132)
 gaitopt_integration_test(robot_battery 136)
+gaitopt_integration_test(imu_study 137)
 # The robot agent's real-time loop against the real-time emulator: their traces are compared with the
 # emulator's record to the millimetre, so these run alone, not beside tests that load both cores.
 set_tests_properties(integration.robot_emulator integration.robot_safety integration.robot_mocap_backends

@@ -144,6 +144,31 @@ TEST(FftFigure, PlotsTheSpectrumWithTheStudysTaper) {
   EXPECT_NE(FftFigure(hann).message().find("taper must be \"none\" or \"hann\""), std::string::npos);
 }
 
+// An IMU trial has no heights: its figures show the vertical acceleration and the spectrum it was scored
+// from (the height's, from the acceleration), peaking at the driving frequency.
+TEST(FftFigure, AnImuTrialPlotsTheSpectrumOfItsAcceleration) {
+  json answer = TraceAnswer(3.0, 9.0);
+  answer["trace"]["z_m"] = json::array();
+  json t = json::array(), a = json::array();
+  const double w = 2 * std::numbers::pi * 3.0;
+  for (int i = 0; i < 9 * 500; ++i) {
+    t.push_back(i / 500.0);
+    a.push_back(-0.01 * w * w * std::sin(w * i / 500.0));
+  }
+  answer["imu"] = {{"sample_rate_hz", 500.0}, {"t_s", t}, {"accel_z_mps2", a}};
+  Result<Figure> figure = FftFigure(answer);
+  ASSERT_TRUE(figure.ok()) << figure.message();
+  const Line& line = figure->panels.at(0).lines.at(0);
+  const auto peak = std::max_element(line.y.begin(), line.y.end()) - line.y.begin();
+  EXPECT_NEAR(line.x[static_cast<std::size_t>(peak)], 3.0, 0.2);
+  Result<Figure> trace = TraceFigure(answer);
+  ASSERT_TRUE(trace.ok()) << trace.message();
+  EXPECT_EQ(trace->panels.at(0).y_label, "vertical acceleration, IMU (m/s^2)");
+  EXPECT_EQ(trace->panels.at(0).lines.at(0).y.size(), 9u * 500u);
+  answer["imu"].erase("accel_z_mps2");
+  EXPECT_FALSE(FftFigure(answer).ok());
+}
+
 TEST(RegretFigure, PlotsPerTrialAndCumulativeRegret) {
   const json regret = {{"study", "s"},
                        {"reference", {{"kind", "best-mean"}, {"cost", -10.0}}},

@@ -619,6 +619,89 @@ TEST_F(SchedulerTest, RejectsTheWrongNumberOfSamples) {
   ExpectRejected(trial, result, "999 samples, expected 1000");
 }
 
+// --- Trials scored from an IMU (cost.height_source "imu") -------------------------------------------
+
+// What an agent without motion capture sends: the planar track without heights, and the IMU's vertical
+// acceleration at 500 Hz (the second derivative of HealthyTrace's height, exactly).
+TrialResult FromImu(TrialResult result, const StudyConfig& config, const Point& point) {
+  const double f = config.GaitAt(point).frequency_hz, w = 2.0 * std::numbers::pi * f;
+  result.outcome.trace.z_m.clear();
+  result.outcome.height_source = "imu";
+  ImuTrace& imu = result.outcome.imu;
+  imu.sample_rate_hz = 500.0;
+  for (int k = 0; k < static_cast<int>(config.trial.duration_s * 500.0); ++k) {
+    const double t = k / 500.0;
+    imu.t_s.push_back(t);
+    imu.accel_z_mps2.push_back(-0.01 * w * w * std::sin(w * t) - 0.003 * 4.0 * w * w * std::sin(2.0 * w * t));
+  }
+  return result;
+}
+
+TEST_F(SchedulerTest, AnImuStudyScoresTheAccelerationAndStoresItWithItsSource) {
+  MustCreate(RandomStudyJson("imu", 5, R"(, "cost": {"height_source": "imu"})"));
+  const TrialRow trial = MustRun("sim-1", "imu", 1);
+  const StudyConfig& config = *scheduler_->FindConfig("imu");
+  const TrialResult heights = Completed(trial, "imu");
+  const TrialResult result = FromImu(heights, config, trial.parameters);
+  const ResultDecision decision = scheduler_->SubmitResult(result, kStart_ms + 11'000);
+  ASSERT_TRUE(decision.accepted) << decision.reason;
+  const TrialRow stored = Stored(trial.id);
+  ASSERT_TRUE(stored.metrics.has_value());
+  EXPECT_EQ(stored.metrics->height_source, "imu");
+  // S from the acceleration is the height's S (the same gait), and the speed comes from the track.
+  Result<GaitMetrics> from_heights = ScoreTrace(heights.outcome.trace, config.GaitAt(trial.parameters).frequency_hz, config.cost);
+  ASSERT_TRUE(from_heights.ok());
+  EXPECT_NEAR(stored.metrics->harmonic_score, from_heights->harmonic_score, 0.05 * from_heights->harmonic_score);
+  EXPECT_NEAR(stored.metrics->speed_mps, std::hypot(0.25, 0.001), 1e-6);
+  Result<std::optional<ImuTrace>> imu = store_->LoadImuTrace(trial.id);
+  ASSERT_TRUE(imu.ok() && imu->has_value()) << imu.message();
+  EXPECT_EQ((*imu)->accel_z_mps2, result.outcome.imu.accel_z_mps2);
+  EXPECT_EQ((*imu)->sample_rate_hz, 500.0);
+  Result<std::optional<Trace>> trace = store_->LoadTrace(trial.id);
+  ASSERT_TRUE(trace.ok() && trace->has_value()) << trace.message();
+  EXPECT_TRUE((*trace)->z_m.empty());
+  EXPECT_EQ((*trace)->x_m, result.outcome.trace.x_m);
+}
+
+TEST_F(SchedulerTest, AStudyRefusesATrialWhoseHeightSourceIsNotItsOwn) {
+  MustCreate(RandomStudyJson("imu", 5, R"(, "cost": {"height_source": "imu"})"));
+  MustCreate(RandomStudyJson("mocap", 5));
+  const TrialRow on_imu = MustRun("sim-1", "imu", 1);
+  ExpectRejected(on_imu, Completed(on_imu, "imu"), "the trial's height source is mocap, the study's cost.height_source is imu");
+  const TrialRow on_mocap = MustRun("sim-2", "mocap", 1);
+  ExpectRejected(on_mocap, FromImu(Completed(on_mocap, "mocap"), *scheduler_->FindConfig("mocap"), on_mocap.parameters),
+                 "the trial's height source is imu, the study's cost.height_source is mocap");
+  TrialResult unknown = Completed(on_mocap, "mocap");
+  unknown.outcome.height_source = "sonar";
+  ExpectRejected(on_mocap, unknown, "height_source 'sonar' is not mocap or imu");
+  TrialResult stray = Completed(on_mocap, "mocap");
+  stray.outcome.imu = FromImu(stray, *scheduler_->FindConfig("mocap"), on_mocap.parameters).outcome.imu;
+  ExpectRejected(on_mocap, stray, "a motion-capture trial carries IMU samples");
+}
+
+TEST_F(SchedulerTest, AnImuTrialWithBadSamplesIsRefusedByName) {
+  MustCreate(RandomStudyJson("imu", 5, R"(, "cost": {"height_source": "imu"})"));
+  const TrialRow trial = MustRun("sim-1", "imu", 1);
+  const StudyConfig& config = *scheduler_->FindConfig("imu");
+  const TrialResult good = FromImu(Completed(trial, "imu"), config, trial.parameters);
+  const auto with = [&](auto change) {
+    TrialResult bad = good;
+    change(bad.outcome);
+    return bad;
+  };
+  ExpectRejected(trial, with([](TrialOutcome& o) { o.imu.accel_z_mps2[1234] = std::numeric_limits<double>::infinity(); }),
+                 "IMU accel_z[1234]");
+  ExpectRejected(trial, with([](TrialOutcome& o) { o.imu.accel_z_mps2.pop_back(); }), "IMU t_s has 5000 samples, accel_z 4999");
+  ExpectRejected(trial, with([](TrialOutcome& o) { o.imu.sample_rate_hz = 20.0; }), "IMU rate 20 Hz is outside [50, 4000] Hz");
+  // A rate that does not match the readings' clock.
+  ExpectRejected(trial, with([](TrialOutcome& o) { o.imu.sample_rate_hz = 400.0; }), "IMU has 5000 samples, expected 4000");
+  ExpectRejected(trial, with([](TrialOutcome& o) { for (double& t : o.imu.t_s) t += 1.7e9; }), "IMU t_s starts at");
+  ExpectRejected(trial, with([](TrialOutcome& o) { std::swap(o.imu.t_s[10], o.imu.t_s[11]); }), "IMU t_s is not increasing at 11");
+  ExpectRejected(trial, with([](TrialOutcome& o) { o.trace.z_m.assign(o.trace.t_s.size(), 0.1); }),
+                 "an IMU trial's trace has no heights");
+  ExpectRejected(trial, with([](TrialOutcome& o) { o.imu = {}; }), "IMU rate 0 Hz");
+}
+
 TEST_F(SchedulerTest, RejectsTheWrongSampleRate) {
   MustCreate(RandomStudyJson("bound", 5));
   const TrialRow trial = MustRun("sim-1", "bound", 1);

@@ -95,6 +95,7 @@ void ExpectSameConfig(const StudyConfig& a, const StudyConfig& b) {
   EXPECT_EQ(a.cost.window_hz, b.cost.window_hz);
   EXPECT_EQ(a.cost.settle_s, b.cost.settle_s);
   EXPECT_EQ(a.cost.taper, b.cost.taper);
+  EXPECT_EQ(a.cost.height_source, b.cost.height_source);
   EXPECT_EQ(a.prior_study, b.prior_study);
 }
 
@@ -311,6 +312,15 @@ TEST(ParseStudy, ReadsTheCostTaperAndRefusesOthersByName) {
   EXPECT_TRUE(RefusedWith(With(ExampleStudy(), [](json& s) { s["cost"]["taper"] = "hamming"; }), "cost.taper",
                           "must be one of none, hann; got 'hamming'"));
   EXPECT_TRUE(RefusedWith(With(ExampleStudy(), [](json& s) { s["cost"]["taper"] = 1; }), "cost.taper", "must be a string"));
+}
+
+TEST(ParseStudy, ReadsTheHeightSourceAndRefusesOthersByName) {
+  EXPECT_EQ(MustParse(ExampleStudy()).cost.height_source, "mocap");
+  const StudyConfig imu = MustParse(With(ExampleStudy(), [](json& s) { s["cost"]["height_source"] = "imu"; }));
+  EXPECT_EQ(imu.cost.height_source, "imu");
+  EXPECT_EQ(json::parse(StudyToJson(imu))["cost"]["height_source"], "imu");
+  EXPECT_TRUE(RefusedWith(With(ExampleStudy(), [](json& s) { s["cost"]["height_source"] = "sonar"; }),
+                          "cost.height_source", "must be one of mocap, imu; got 'sonar'"));
 }
 
 TEST(ParseStudy, RefusesARandomStudyWithoutBudget) {

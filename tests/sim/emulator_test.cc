@@ -593,11 +593,14 @@ TEST(Emulator, PublishesAnImuWhoseVerticalAccelerationIntegratesToTheRecordedHei
   // Integrate the world-vertical acceleration from the first reading on the pose grid (its velocity from
   // the record's neighbouring rows) and compare with the record's height change at every later row.
   const auto us_of = [](const ros2::Imu& m) { return std::llround(ros2::ToSeconds(m.header.stamp) * 1e6); };
+  // (The first reading with record rows at it and 10 ms either side: a loaded host may skip a deadline.)
+  const auto has_rows = [&](long long us) {
+    return z_by_stamp_us.count(us) && z_by_stamp_us.count(us - 10000) && z_by_stamp_us.count(us + 10000);
+  };
   std::size_t begin = 0;
-  while (begin < received.size() && !z_by_stamp_us.count(us_of(received[begin]))) ++begin;
+  while (begin < received.size() && !has_rows(us_of(received[begin]))) ++begin;
   ASSERT_LT(begin + 1000, received.size()) << "no IMU stamp on the pose grid";
   const long long first_us = us_of(received[begin]);
-  ASSERT_TRUE(z_by_stamp_us.count(first_us - 10000) && z_by_stamp_us.count(first_us + 10000));
   double v = (z_by_stamp_us.at(first_us + 10000) - z_by_stamp_us.at(first_us - 10000)) / 0.02;
   double dz = 0.0, z_change = 0.0, sunk = 0.0;
   int compared = 0;

@@ -75,6 +75,32 @@ TEST_F(OutboxTest, ResultSurvivesReopeningUntilAcknowledged) {
   EXPECT_EQ(*(*reopened)->CountAcked(true), 1);
 }
 
+TEST_F(OutboxTest, AnImuTrialKeepsItsSourceAndAcceleration) {
+  {
+    Result<std::unique_ptr<Outbox>> outbox = Outbox::Open(path_);
+    ASSERT_TRUE(outbox.ok()) << outbox.message();
+    OutboxEntry entry = Entry(9);
+    entry.outcome.trace.z_m.clear();
+    entry.outcome.height_source = "imu";
+    entry.outcome.imu = ImuTrace{500.0, {0.0, 0.002, 0.004}, {0.5, -0.25, 0.125}};
+    ASSERT_TRUE((*outbox)->Put(entry).ok());
+    ASSERT_TRUE((*outbox)->Put(Entry(10)).ok());
+  }
+  Result<std::unique_ptr<Outbox>> reopened = Outbox::Open(path_);
+  ASSERT_TRUE(reopened.ok()) << reopened.message();
+  Result<std::vector<OutboxEntry>> pending = (*reopened)->Pending();
+  ASSERT_TRUE(pending.ok() && pending->size() == 2u);
+  const TrialOutcome& imu = (*pending)[0].outcome;
+  EXPECT_EQ(imu.height_source, "imu");
+  EXPECT_TRUE(imu.trace.z_m.empty());
+  EXPECT_EQ(imu.imu.sample_rate_hz, 500.0);
+  EXPECT_EQ(imu.imu.t_s, (std::vector<double>{0.0, 0.002, 0.004}));
+  EXPECT_EQ(imu.imu.accel_z_mps2, (std::vector<double>{0.5, -0.25, 0.125}));
+  const TrialOutcome& mocap = (*pending)[1].outcome;
+  EXPECT_EQ(mocap.height_source, "mocap");
+  EXPECT_TRUE(mocap.imu.t_s.empty());
+}
+
 TEST_F(OutboxTest, PuttingTheSameTrialTwiceKeepsTheFirstCopy) {
   Result<std::unique_ptr<Outbox>> outbox = Outbox::Open(path_);
   ASSERT_TRUE(outbox.ok());

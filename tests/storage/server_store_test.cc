@@ -121,7 +121,7 @@ TEST_P(ServerStoreTest, CompletingTheLastTrialOfTheBudgetCompletesTheStudy) {
   const StudyRow study = MakeStudy("bound", 2);
   const TrialRow first = Issue(study.id, "sim-a", 1);
   const TrialRow second = Issue(study.id, "sim-b", 1);
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, ""};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap"};
   Result<bool> done = store_->CompleteTrial(first.id, metrics, MakeTrace(), 2000);
   ASSERT_TRUE(done.ok()) << done.message();
   EXPECT_FALSE(*done);
@@ -148,7 +148,7 @@ TEST_P(ServerStoreTest, TrialCountsFollowEveryStateChangeOfTheStudysTrials) {
   Issue(other.id, "sim-d", 1);
   EXPECT_EQ(counts(study.id), std::pair(3, 0));
   EXPECT_EQ(counts(other.id), std::pair(1, 0));
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, ""};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap"};
   ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
   EXPECT_EQ(counts(study.id), std::pair(2, 1));
   ASSERT_TRUE(store_->EndTrial(b.id, TrialState::kFailed, "fell over", 2100).ok());
@@ -165,7 +165,7 @@ TEST_P(ServerStoreTest, TrialCountsFollowEveryStateChangeOfTheStudysTrials) {
 TEST_P(ServerStoreTest, CompletedTrialStoresTraceAndMetricsAndCannotCompleteTwice) {
   const StudyRow study = MakeStudy("bound", 5);
   const TrialRow trial = Issue(study.id, "sim-a", 1);
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.001, "joint-mechanical", 0.25, "timing degraded: test"};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.001, "joint-mechanical", 0.25, "timing degraded: test", "mocap"};
   const Trace trace = MakeTrace();
   ASSERT_TRUE(store_->CompleteTrial(trial.id, metrics, trace, 2000).ok());
   Result<bool> again = store_->CompleteTrial(trial.id, metrics, trace, 2100);
@@ -206,7 +206,7 @@ TEST_P(ServerStoreTest, AskAndTellStepsOrderTheHistory) {
   const StudyRow study = MakeStudy("bound", 5);
   const TrialRow a = Issue(study.id, "sim-a", 1);
   const TrialRow b = Issue(study.id, "sim-b", 1);
-  TrialMetrics metrics{-1.0, 0.1, 2.0, 1.0, 1.0, std::nullopt, std::nullopt, 0.0, "", std::nullopt, ""};
+  TrialMetrics metrics{-1.0, 0.1, 2.0, 1.0, 1.0, std::nullopt, std::nullopt, 0.0, "", std::nullopt, "", "mocap"};
   ASSERT_TRUE(store_->CompleteTrial(b.id, metrics, MakeTrace(), 2000).ok());
   ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2100).ok());
   Result<std::vector<TrialRow>> trials = store_->TrialsOfStudy(study.id);
@@ -323,7 +323,7 @@ TEST_P(ServerStoreFileTest, VersionSixDatabaseGetsItsTrialCountsOnMigration) {
   const TrialRow a = Issue(study.id, "sim-a", 1);
   Issue(study.id, "sim-b", 1);
   Issue(study.id, "sim-c", 1);
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, ""};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap"};
   ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
   store_.reset();
   sqlite3* db = nullptr;
@@ -335,7 +335,8 @@ TEST_P(ServerStoreFileTest, VersionSixDatabaseGetsItsTrialCountsOnMigration) {
                          "DROP TRIGGER trials_counted_on_delete; ALTER TABLE studies DROP COLUMN issued_trials; "
                          "ALTER TABLE studies DROP COLUMN completed_trials; ALTER TABLE model_updates DROP COLUMN plan; "
                          "ALTER TABLE trials DROP COLUMN energy_source; "
-                         "ALTER TABLE trials DROP COLUMN late_feedback_fraction; PRAGMA user_version=6",
+                         "ALTER TABLE trials DROP COLUMN late_feedback_fraction; "
+                         "ALTER TABLE trials DROP COLUMN height_source; DROP TABLE imu_traces; PRAGMA user_version=6",
                          nullptr, nullptr, nullptr),
             SQLITE_OK)
       << sqlite3_errmsg(db);
@@ -347,6 +348,49 @@ TEST_P(ServerStoreFileTest, VersionSixDatabaseGetsItsTrialCountsOnMigration) {
   ASSERT_TRUE(counts.ok()) << counts.message();
   EXPECT_EQ(counts->issued, 2);
   EXPECT_EQ(counts->completed, 1);
+}
+
+// v11: trials stored before IMUs were scored from heights, and say so; an IMU trial keeps its acceleration.
+TEST_P(ServerStoreFileTest, VersionTenTrialsAreMotionCaptureTrialsAfterMigration) {
+  const StudyRow study = MakeStudy("old", 10);
+  const TrialRow a = Issue(study.id, "sim-a", 1);
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap"};
+  ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
+  store_.reset();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "ALTER TABLE trials DROP COLUMN height_source; DROP TABLE imu_traces; PRAGMA user_version=10",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK)
+      << sqlite3_errmsg(db);
+  sqlite3_close(db);
+  store_ = Open();
+  ASSERT_NE(store_, nullptr);
+  EXPECT_EQ(store_->schema_version(), kSchemaVersion);
+  Result<std::optional<TrialRow>> old = store_->FindTrial(a.id);
+  ASSERT_TRUE(old.ok() && old->has_value() && (*old)->metrics.has_value());
+  EXPECT_EQ((*old)->metrics->height_source, "mocap");
+  EXPECT_FALSE(store_->LoadImuTrace(a.id)->has_value());
+
+  const TrialRow b = Issue(study.id, "sim-b", 1);
+  metrics.height_source = "imu";
+  Trace track = MakeTrace();
+  track.z_m.clear();
+  const ImuTrace imu{500.0, {0.0, 0.002, 0.004}, {0.5, -0.25, 0.125}};
+  ASSERT_TRUE(store_->CompleteTrial(b.id, metrics, track, 3000, imu).ok());
+  Result<std::optional<ImuTrace>> stored = store_->LoadImuTrace(b.id);
+  ASSERT_TRUE(stored.ok() && stored->has_value()) << stored.message();
+  EXPECT_EQ((*stored)->accel_z_mps2, imu.accel_z_mps2);
+  EXPECT_EQ((*stored)->t_s, imu.t_s);
+  EXPECT_EQ((*store_->FindTrial(b.id))->metrics->height_source, "imu");
+  Result<std::optional<Trace>> trace = store_->LoadTrace(b.id);
+  ASSERT_TRUE(trace.ok() && trace->has_value()) << trace.message();
+  EXPECT_TRUE((*trace)->z_m.empty());
+  EXPECT_EQ((*trace)->x_m, track.x_m);
+  // The schema refuses a source it does not know.
+  metrics.height_source = "sonar";
+  const TrialRow c = Issue(study.id, "sim-c", 1);
+  EXPECT_FALSE(store_->CompleteTrial(c.id, metrics, MakeTrace(), 4000).ok());
 }
 
 // v9: a ucl study stored before algorithm.exploration and algorithm.horizon existed ran the paper's index,
@@ -375,7 +419,8 @@ TEST_P(ServerStoreFileTest, VersionEightUclStudiesKeepThePapersIndexOnMigration)
   ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
   ASSERT_EQ(sqlite3_exec(db,
                          "ALTER TABLE trials DROP COLUMN energy_source; "
-                         "ALTER TABLE trials DROP COLUMN late_feedback_fraction; PRAGMA user_version=8",
+                         "ALTER TABLE trials DROP COLUMN late_feedback_fraction; "
+                         "ALTER TABLE trials DROP COLUMN height_source; DROP TABLE imu_traces; PRAGMA user_version=8",
                          nullptr, nullptr, nullptr),
             SQLITE_OK)
       << sqlite3_errmsg(db);
@@ -409,7 +454,7 @@ TEST_P(ServerStoreFileTest, ABatchCommitsTogetherAndAFailureInsideItUndoesOnlyIt
     EXPECT_TRUE(trial.ok() && trial->has_value());
     return trial.ok() && trial->has_value() ? (*trial)->state : TrialState::kAbandoned;
   };
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, ""};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap"};
   {
     ServerStore::Batch batch(store_.get());
     ASSERT_TRUE(batch.begun().ok()) << batch.begun().message();
