@@ -146,6 +146,17 @@ Result<double> MeanGroundSpeed(const Trace& trace, std::size_t first) {
   return std::hypot(dx, dy) / elapsed_s;
 }
 
+// S of the spectrum's windows, mu, and eqs. 3-4 (the paper prints H for S).
+GaitMetrics Metrics(const HeightSpectrum& spectrum, double speed_mps, const CostSettings& settings) {
+  GaitMetrics metrics;
+  for (const HarmonicWindow& window : spectrum.windows) metrics.harmonic_score += window.contribution;
+  metrics.harmonics_used = static_cast<int>(spectrum.windows.size());
+  metrics.speed_mps = speed_mps;
+  metrics.reward = (1.0 - settings.alpha) * metrics.speed_mps + settings.alpha * metrics.harmonic_score;
+  metrics.cost = -metrics.reward;
+  return metrics;
+}
+
 }  // namespace
 
 std::optional<Taper> TaperFromName(const std::string& name) {
@@ -242,15 +253,7 @@ Result<GaitMetrics> ScoreTrace(const Trace& trace, double frequency_hz, const Co
   if (!spectrum.ok()) return spectrum.status();
   Result<double> speed = MeanGroundSpeed(trace, spectrum->first_settled);
   if (!speed.ok()) return speed.status();
-
-  GaitMetrics metrics;
-  for (const HarmonicWindow& window : spectrum->windows) metrics.harmonic_score += window.contribution;
-  metrics.harmonics_used = static_cast<int>(spectrum->windows.size());
-  metrics.speed_mps = *speed;
-  // Eq. 3 (the paper prints H for S) and eq. 4.
-  metrics.reward = (1.0 - settings.alpha) * metrics.speed_mps + settings.alpha * metrics.harmonic_score;
-  metrics.cost = -metrics.reward;
-  return metrics;
+  return Metrics(*spectrum, *speed, settings);
 }
 
 Result<GaitMetrics> ScoreImuTrial(const Trace& track, const ImuTrace& imu, double frequency_hz, const CostSettings& settings) {
@@ -274,13 +277,7 @@ Result<GaitMetrics> ScoreImuTrial(const Trace& track, const ImuTrace& imu, doubl
   if (first >= track.t_s.size()) return Status::InvalidArgument("trace has no sample at or after settle_s");
   Result<double> speed = MeanGroundSpeed(track, first);
   if (!speed.ok()) return speed.status();
-  GaitMetrics metrics;
-  for (const HarmonicWindow& window : spectrum->windows) metrics.harmonic_score += window.contribution;
-  metrics.harmonics_used = static_cast<int>(spectrum->windows.size());
-  metrics.speed_mps = *speed;
-  metrics.reward = (1.0 - settings.alpha) * metrics.speed_mps + settings.alpha * metrics.harmonic_score;
-  metrics.cost = -metrics.reward;
-  return metrics;
+  return Metrics(*spectrum, *speed, settings);
 }
 
 double DistanceTravelled(const Trace& trace) {

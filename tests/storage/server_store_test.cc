@@ -46,6 +46,18 @@ class ServerStoreTest : public ::testing::TestWithParam<bool> {
     EXPECT_TRUE(store.ok()) << store.message();
     return store.ok() ? std::move(store).value() : nullptr;
   }
+  // Closes the store, runs `sql` on the file (taking it back to an older schema) and opens it again, which
+  // migrates it; the reopened store is checked to be at kSchemaVersion.
+  void DowngradeAndReopen(const std::string& sql) {
+    store_.reset();
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+    sqlite3_close(db);
+    store_ = Open();
+    ASSERT_NE(store_, nullptr);
+    EXPECT_EQ(store_->schema_version(), kSchemaVersion);
+  }
   StudyRow MakeStudy(const std::string& name, int budget) {
     StudyRow study;
     study.name = name;
@@ -356,17 +368,7 @@ TEST_P(ServerStoreFileTest, VersionTenTrialsAreMotionCaptureTrialsAfterMigration
   const TrialRow a = Issue(study.id, "sim-a", 1);
   TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap"};
   ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
-  store_.reset();
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "ALTER TABLE trials DROP COLUMN height_source; DROP TABLE imu_traces; PRAGMA user_version=10",
-                         nullptr, nullptr, nullptr),
-            SQLITE_OK)
-      << sqlite3_errmsg(db);
-  sqlite3_close(db);
-  store_ = Open();
-  ASSERT_NE(store_, nullptr);
-  EXPECT_EQ(store_->schema_version(), kSchemaVersion);
+  DowngradeAndReopen("ALTER TABLE trials DROP COLUMN height_source; DROP TABLE imu_traces; PRAGMA user_version=10");
   Result<std::optional<TrialRow>> old = store_->FindTrial(a.id);
   ASSERT_TRUE(old.ok() && old->has_value() && (*old)->metrics.has_value());
   EXPECT_EQ((*old)->metrics->height_source, "mocap");
