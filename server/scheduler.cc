@@ -788,6 +788,13 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   Result<GaitMetrics> scored = from_imu ? ScoreImuTrial(result.outcome.trace, result.outcome.imu, frequency_hz, config.cost)
                                         : ScoreTrace(result.outcome.trace, frequency_hz, config.cost);
   if (!scored.ok()) return Reject(result, trial.study_id, "cannot score the trace: " + scored.message(), now_unix_ms);
+  // Finite samples can still overflow the spectrum or the speed (values near the largest double): such a
+  // cost would poison the model, so the trial is refused rather than stored.
+  if (!std::isfinite(scored->cost) || !std::isfinite(scored->harmonic_score) || !std::isfinite(scored->speed_mps))
+    return Reject(result, trial.study_id,
+                  "the trace's values overflow the cost (S " + FormatNumber(scored->harmonic_score) + ", speed " +
+                      FormatNumber(scored->speed_mps) + " m/s): they are not a body's motion",
+                  now_unix_ms);
   storage::TrialMetrics metrics;
   metrics.cost = scored->cost;
   metrics.speed_mps = scored->speed_mps;

@@ -679,6 +679,21 @@ TEST_F(SchedulerTest, AStudyRefusesATrialWhoseHeightSourceIsNotItsOwn) {
   ExpectRejected(on_mocap, stray, "a motion-capture trial carries IMU samples");
 }
 
+// Finite samples near the largest double overflow the spectrum: the cost would not be finite, and the
+// trial is refused instead of stored (the trial_result fuzz target found the IMU case).
+TEST_F(SchedulerTest, ATraceWhoseValuesOverflowTheCostIsRefused) {
+  MustCreate(RandomStudyJson("imu", 5, R"(, "cost": {"height_source": "imu"})"));
+  MustCreate(RandomStudyJson("mocap", 5));
+  const TrialRow on_imu = MustRun("sim-1", "imu", 1);
+  TrialResult imu = FromImu(Completed(on_imu, "imu"), *scheduler_->FindConfig("imu"), on_imu.parameters);
+  for (std::size_t k = 0; k < imu.outcome.imu.accel_z_mps2.size(); k += 2) imu.outcome.imu.accel_z_mps2[k] = 1e308;
+  ExpectRejected(on_imu, imu, "the trace's values overflow the cost");
+  const TrialRow on_mocap = MustRun("sim-2", "mocap", 1);
+  TrialResult mocap = Completed(on_mocap, "mocap");
+  for (std::size_t k = 0; k < mocap.outcome.trace.z_m.size(); k += 2) mocap.outcome.trace.z_m[k] = 1e308;
+  ExpectRejected(on_mocap, mocap, "the trace's values overflow the cost");
+}
+
 TEST_F(SchedulerTest, AnImuTrialWithBadSamplesIsRefusedByName) {
   MustCreate(RandomStudyJson("imu", 5, R"(, "cost": {"height_source": "imu"})"));
   const TrialRow trial = MustRun("sim-1", "imu", 1);
