@@ -177,6 +177,18 @@ HealthReport EvaluateDrivers(const DriverObservation& seen, const RobotConfig& c
     out.push_back(RateCheck("battery.rate", "readings with a voltage and a current", seen.battery_readings,
                             seen.window_s, config.energy.rate_hz, check.min_rate_fraction));
   }
+  if (seen.imu_configured) {
+    out.push_back(LinkCheck("imu.topic", seen.imu, seen.imu_messages, "publisher", "is the IMU driver running, on this topic?"));
+    if (seen.imu_messages > 0 && seen.imu_readings == 0)
+      out.push_back({"imu.orientation", false,
+                     "messages arrive, but none carries an orientation and a finite acceleration (orientation_covariance[0] "
+                     "= -1 is a raw driver): publish an attitude filter's output, e.g. imu_filter_madgwick's imu/data"});
+    else if (seen.imu_readings > 0)
+      out.push_back({"imu.orientation", true, std::to_string(seen.imu_readings) + " reading(s) with an orientation"});
+    out.push_back(RateCheck("imu.rate", "readings with an orientation", seen.imu_readings, seen.window_s,
+                            config.imu.rate_hz, check.min_rate_fraction));
+    out.push_back(StampCheck("imu.stamps", seen.imu_ages_s, 0, check.max_stamp_age_s));
+  }
   if (seen.mocap_replay) {
     out.push_back({"mocap.topic", true, "csv replay: no live motion capture to check"});
     return report;
@@ -202,11 +214,12 @@ HealthReport EvaluateDrivers(const DriverObservation& seen, const RobotConfig& c
   return report;
 }
 
-HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* battery, const RobotConfig& config,
-                          const std::atomic<bool>& stop) {
+HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* battery, ImuSource* imu,
+                          const RobotConfig& config, const std::atomic<bool>& stop) {
   DriverObservation seen;
   seen.mocap_replay = config.mocap.backend == MocapBackend::kCsv;
   seen.battery_configured = battery != nullptr;
+  seen.imu_configured = imu != nullptr;
   const auto poll = [&](bool measuring) {
     const double now = WallNow();
     if (Result<std::vector<JointSample>> samples = motors->Poll(); samples.ok() && measuring) {
@@ -218,6 +231,11 @@ HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* bat
     if (battery != nullptr)
       if (Result<std::vector<PowerSample>> readings = battery->Poll(); readings.ok() && measuring)
         seen.battery_readings += static_cast<long>(readings->size());
+    if (imu != nullptr)
+      if (Result<std::vector<ImuReading>> readings = imu->Poll(); readings.ok() && measuring) {
+        seen.imu_readings += static_cast<long>(readings->size());
+        for (const ImuReading& r : *readings) seen.imu_ages_s.push_back(now - r.stamp_unix_s);
+      }
     if (seen.mocap_replay) return;
     if (Result<std::vector<MocapSample>> frames = mocap->Poll(now); frames.ok() && measuring) {
       for (const MocapSample& f : *frames) {
@@ -230,7 +248,7 @@ HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* bat
   };
   const auto started = [&] {
     return motors->CommandLink().matched != 0 && motors->FeedbackSeen().messages > 0 &&
-           (seen.mocap_replay || mocap->MessagesTaken() > 0) && (battery == nullptr || battery->MessagesTaken() > 0);
+           (seen.mocap_replay || mocap->MessagesTaken() > 0) && (battery == nullptr || battery->MessagesTaken() > 0) && (imu == nullptr || imu->MessagesTaken() > 0);
   };
   using Clock = std::chrono::steady_clock;
   const auto tick = std::chrono::milliseconds(2);
@@ -255,6 +273,10 @@ HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* bat
   if (battery != nullptr) {
     seen.battery = battery->Link();
     seen.battery_messages = battery->MessagesTaken();
+  }
+  if (imu != nullptr) {
+    seen.imu = imu->Link();
+    seen.imu_messages = imu->MessagesTaken();
   }
   if (!seen.mocap_replay) {
     seen.mocap = mocap->Link();

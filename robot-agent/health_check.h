@@ -1,10 +1,11 @@
 // The drivers' health check (gaitopt-robot --check, and before the first trial): every configured topic is
 // matched and arriving at its expected rate with fresh stamps, the joint states name the configured joints,
-// the battery (energy.backend ros2-battery) reports at its rate, and the DDS config's socket receive buffer
+// the battery (energy.backend ros2-battery) and the IMU (imu.backend ros2-imu, with an orientation) report at
+// their rates, and the DDS config's socket receive buffer
 // fits under the kernel's net.core.rmem_max. Each check is
 // reported by name; a robot agent whose check fails runs no trial.
 //
-//   HealthReport report = CheckDrivers(&motors, mocap.get(), config, program::StopRequested());
+//   HealthReport report = CheckDrivers(&motors, mocap.get(), battery.get(), imu.get(), config, program::StopRequested());
 //   report.checks.insert(report.checks.begin(), CheckSocketBuffer(requested, rmem_max));
 //   std::cout << report.Format();  if (!report.ok()) ...
 //
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "gait/status.h"
+#include "robot-agent/imu_source.h"
 #include "robot-agent/mocap_source.h"
 #include "robot-agent/motor_bus.h"
 #include "robot-agent/power_source.h"
@@ -56,6 +58,11 @@ struct DriverObservation {
   LinkStatus battery;
   long battery_messages = 0;      // over discovery and the window
   long battery_readings = 0;      // readings with a finite voltage and current in the window
+  bool imu_configured = false;    // imu.backend ros2-imu
+  LinkStatus imu;
+  long imu_messages = 0;          // over discovery and the window
+  long imu_readings = 0;          // readings with an orientation and a finite acceleration in the window
+  std::vector<double> imu_ages_s;
 };
 
 // The checks of an observation against the config's joints, expected rates and config.check.
@@ -63,9 +70,9 @@ HealthReport EvaluateDrivers(const DriverObservation& observed, const RobotConfi
 
 // Observes the back ends (config.check.discovery_s at most for the first messages, then window_s) and
 // evaluates. Stops early, with what it has, when stop is set.
-// battery: the ros2-battery source, or null.
-HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* battery, const RobotConfig& config,
-                          const std::atomic<bool>& stop);
+// battery: the ros2-battery source, or null; imu: the ros2-imu source, or null.
+HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* battery, ImuSource* imu,
+                          const RobotConfig& config, const std::atomic<bool>& stop);
 
 // The socket receive buffer a Cyclone DDS config asks for, in bytes (SocketReceiveBufferSize's min, or its
 // max when min is "default" or absent); nullopt when it sets none. dds_config is what CYCLONEDDS_URI

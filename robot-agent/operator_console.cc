@@ -96,6 +96,17 @@ void OperatorConsole::ShowOutcome(const TrialOutcome& outcome) {
     std::snprintf(text, sizeof text, ": %zu samples, %.3f m travelled, mean height %.3f m, loop jitter %.1f us",
                   trace.z_m.size(), DistanceTravelled(trace), mean_z, 1e6 * outcome.timing_jitter_s);
     *output_ << text;
+  } else if (!trace.x_m.empty() && !outcome.imu.accel_z_mps2.empty()) {
+    const std::vector<double>& a = outcome.imu.accel_z_mps2;
+    double square_sum = 0.0;
+    for (double v : a) square_sum += v * v;
+    char text[240];
+    std::snprintf(text, sizeof text,
+                  ": %zu samples, %.3f m travelled, %zu IMU readings at %.0f Hz, vertical acceleration rms %.2f m/s^2, "
+                  "loop jitter %.1f us",
+                  trace.x_m.size(), DistanceTravelled(trace), a.size(), outcome.imu.sample_rate_hz,
+                  std::sqrt(square_sum / static_cast<double>(a.size())), 1e6 * outcome.timing_jitter_s);
+    *output_ << text;
   }
   if (!outcome.reason.empty()) *output_ << " (" << outcome.reason << ")";
   *output_ << "\n";

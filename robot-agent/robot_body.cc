@@ -25,9 +25,9 @@ double UnixNow() {
 // started (CLOCK_MONOTONIC); Unix time is unix0_ + t_s.
 class TrialRun {
  public:
-  TrialRun(const RobotConfig& config, MotorBus& motors, MocapSource& mocap, PowerSource* battery,
+  TrialRun(const RobotConfig& config, MotorBus& motors, MocapSource& mocap, PowerSource* battery, ImuSource* imu,
            const TrialRequest& request, const std::atomic<bool>& stop)
-      : config_(config), motors_(motors), mocap_(mocap), battery_(battery), request_(request), stop_(stop),
+      : config_(config), motors_(motors), mocap_(mocap), battery_(battery), imu_(imu), request_(request), stop_(stop),
         safety_(config.safety), loop_(config.control_rate_hz) {}
 
   TrialOutcome Execute();
@@ -51,6 +51,7 @@ class TrialRun {
   MotorBus& motors_;
   MocapSource& mocap_;
   PowerSource* battery_;  // null: no battery back end
+  ImuSource* imu_;        // null: heights from motion capture
   const TrialRequest& request_;
   const std::atomic<bool>& stop_;
   SafetyMonitor safety_;
@@ -68,6 +69,7 @@ class TrialRun {
   bool have_effort_ = false;
   double last_effort_stamp_ = 0.0;
   std::vector<PowerSample> power_;  // the battery's readings over the trial
+  std::vector<ImuReading> imu_readings_;  // the IMU's over the trial
   std::int64_t gait_feedback_ = 0;  // feedback polls during the gait ...
   std::int64_t late_feedback_ = 0;  // ... at which the newest joint state was older than trace.max_feedback_lag_s
   double worst_feedback_lag_s_ = 0.0;
@@ -119,6 +121,9 @@ void TrialRun::PollFeedback(double t_s, bool in_gait) {
   if (battery_ != nullptr)
     if (Result<std::vector<PowerSample>> readings = battery_->Poll(); readings.ok())
       power_.insert(power_.end(), readings->begin(), readings->end());
+  if (imu_ != nullptr)
+    if (Result<std::vector<ImuReading>> readings = imu_->Poll(); readings.ok())
+      imu_readings_.insert(imu_readings_.end(), readings->begin(), readings->end());
   Result<std::vector<MocapSample>> frames = mocap_.Poll(unix0_ + t_s);
   if (!frames.ok()) return;
   for (const MocapSample& frame : *frames) {
@@ -226,6 +231,17 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
     outcome.reason = trace.message();
     return outcome;
   }
+  if (imu_ != nullptr) {
+    Result<ImuTrace> imu = BuildImuTrace(imu_readings_, {gait_start_unix_s, request_.duration_s, config_.imu.rate_hz,
+                                                         config_.imu.max_gap_s});
+    if (!imu.ok()) {
+      outcome.reason = imu.message();
+      return outcome;
+    }
+    trace->z_m.clear();  // the IMU's acceleration stands for the heights
+    outcome.height_source = "imu";
+    outcome.imu = std::move(imu).value();
+  }
   outcome.kind = OutcomeKind::kCompleted;
   outcome.trace = std::move(trace).value();
   if (battery_ != nullptr) {
@@ -249,7 +265,7 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
 }  // namespace
 
 TrialOutcome RobotBody::RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) {
-  TrialRun run(config_, *motors_, *mocap_, battery_, request, stop);
+  TrialRun run(config_, *motors_, *mocap_, battery_, imu_, request, stop);
   TrialOutcome outcome = run.Execute();
   if (outcome.kind != OutcomeKind::kCompleted)
     spdlog::warn("trial {} {}: {}", request.trial_id, outcome.kind == OutcomeKind::kAborted ? "aborted" : "failed",

@@ -5,12 +5,15 @@
 // the legs from where they are to the nearest stand and reports the trial failed (safety) or aborted
 // (interrupted) with the reason. A completed trial's trace is built from the frames captured during the
 // gait (trace_builder.h), and its loop jitter (RMS wake-up lateness), its energy with its source
-// (battery or joint-mechanical) and the share of its ticks with stale feedback go with the result.
+// (battery or joint-mechanical) and the share of its ticks with stale feedback go with the result. With an
+// IMU (imu.backend ros2-imu) the trial's heights are left out and its IMU's vertical acceleration over the
+// gait goes instead (height_source "imu", imu_source.h); the planar track still comes from the MocapSource.
 #pragma once
 
 #include <atomic>
 
 #include "agent/body.h"
+#include "robot-agent/imu_source.h"
 #include "robot-agent/mocap_source.h"
 #include "robot-agent/motor_bus.h"
 #include "robot-agent/power_source.h"
@@ -20,10 +23,12 @@ namespace gaitopt::robot {
 
 class RobotBody : public agent::Body {
  public:
-  // motors, mocap and battery must outlive the body. battery null: the energy is the joints' mechanical
-  // energy; otherwise the battery's over the gait ("battery"), or mechanical when its readings fail.
-  RobotBody(const RobotConfig& config, MotorBus* motors, MocapSource* mocap, PowerSource* battery = nullptr)
-      : config_(config), motors_(motors), mocap_(mocap), battery_(battery) {}
+  // motors, mocap, battery and imu must outlive the body. battery null: the energy is the joints' mechanical
+  // energy; otherwise the battery's over the gait ("battery"), or mechanical when its readings fail. imu
+  // null: the heights come from motion capture.
+  RobotBody(const RobotConfig& config, MotorBus* motors, MocapSource* mocap, PowerSource* battery = nullptr,
+            ImuSource* imu = nullptr)
+      : config_(config), motors_(motors), mocap_(mocap), battery_(battery), imu_(imu) {}
   TrialOutcome RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) override;
 
  private:
@@ -31,6 +36,7 @@ class RobotBody : public agent::Body {
   MotorBus* motors_;
   MocapSource* mocap_;
   PowerSource* battery_;
+  ImuSource* imu_;
 };
 
 }  // namespace gaitopt::robot

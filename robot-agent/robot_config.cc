@@ -216,6 +216,8 @@ const char* EnergyBackendName(EnergyBackend backend) {
   return backend == EnergyBackend::kRos2Battery ? "ros2-battery" : "mechanical";
 }
 
+const char* ImuBackendName(ImuBackend backend) { return backend == ImuBackend::kRos2Imu ? "ros2-imu" : "none"; }
+
 const char* MocapBackendName(MocapBackend backend) {
   switch (backend) {
     case MocapBackend::kRos2Pose: return "ros2-pose";
@@ -277,6 +279,19 @@ Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::st
     if (e.ok() && config.energy.backend == EnergyBackend::kRos2Battery && config.energy.topic.empty())
       e.Fail("energy.topic must not be empty");
     e.RejectUnknown();
+  }
+  if (const json* imu = f.Find("imu"); imu != nullptr) {
+    Fields i(*imu, "imu", &error);
+    std::string backend = ImuBackendName(config.imu.backend);
+    i.Text("backend", &backend);
+    if (backend == "ros2-imu") config.imu.backend = ImuBackend::kRos2Imu;
+    else if (backend != "none") i.Fail("imu.backend must be \"none\" or \"ros2-imu\", got \"" + backend + "\"");
+    i.Text("topic", &config.imu.topic);
+    i.Boolean("reliable", &config.imu.reliable);
+    i.Number("rate_hz", 50.0, 4000.0, &config.imu.rate_hz);
+    i.Number("max_gap_s", 0.001, 1.0, &config.imu.max_gap_s);
+    if (i.ok() && config.imu.backend == ImuBackend::kRos2Imu && config.imu.topic.empty()) i.Fail("imu.topic must not be empty");
+    i.RejectUnknown();
   }
   if (const json* check = f.Find("check"); check != nullptr) {
     Fields c(*check, "check", &error);

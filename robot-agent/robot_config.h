@@ -107,6 +107,21 @@ struct EnergyConfig {
 };
 const char* EnergyBackendName(EnergyBackend backend);  // "mechanical", "ros2-battery"
 
+// The on-board IMU. ros2-imu: sensor_msgs/Imu on `topic` with an orientation (an attitude filter's output,
+// e.g. imu_filter_madgwick's imu/data); each trial then reports height_source "imu": the gait's vertical
+// acceleration resampled at rate_hz instead of the motion-capture heights, for studies whose
+// cost.height_source is imu. The motion-capture source (mocap, or ros2-odometry from the robot's own
+// estimator) still gives the planar track, the standing pose and the safety limits.
+enum class ImuBackend { kNone, kRos2Imu };
+struct ImuConfig {
+  ImuBackend backend = ImuBackend::kNone;
+  std::string topic = "imu/data";
+  bool reliable = false;    // reliable reader (matches reliable writers only) or best effort
+  double rate_hz = 500.0;   // what the driver publishes at, and the trial's IMU sample rate, [50, 4000]
+  double max_gap_s = 0.02;  // readings further apart than this in the gait fail the trial
+};
+const char* ImuBackendName(ImuBackend backend);  // "none", "ros2-imu"
+
 // The health check of the drivers before the first trial and on demand (health_check.h).
 struct CheckConfig {
   double discovery_s = 5.0;        // waiting for the drivers' topics to match and the first messages
@@ -130,6 +145,7 @@ struct RobotConfig {
   TraceConfig trace;
   CheckConfig check;
   EnergyConfig energy;
+  ImuConfig imu;
 };
 
 // What the robot agent announces to the server: the slowest joint's max_velocity_rad_s and the margin.

@@ -1,7 +1,7 @@
 // gaitopt-robot: the agent on the robot's computer (DESIGN §8). Joins a study on a running
-// gaitopt-server and runs each trial it is handed on the physical robot: ROS 2 ros2_control motors and
-// motion capture (a ROS 2 bridge's messages or a csv replay) as the robot config file says, a real-time control loop,
-// safety stops, and operator prompts around each trial unless --auto.
+// gaitopt-server and runs each trial it is handed on the physical robot: ROS 2 ros2_control motors,
+// motion capture (a ROS 2 bridge's messages or a csv replay) and optionally an IMU as the robot config
+// file says, a real-time control loop, safety stops, and operator prompts around each trial unless --auto.
 #include <sched.h>
 #include <sys/mman.h>
 #include <unistd.h>
@@ -110,11 +110,11 @@ robot::CheckResult SocketBufferCheck(const robot::RobotConfig& config, const pro
 // The drivers' health check (health_check.h), with the socket buffer's first; logged, and printed to out.
 robot::HealthReport CheckHealth(const robot::RobotConfig& config, const robot::CheckResult& socket_buffer,
                                 robot::MotorBus* motors, robot::MocapSource* mocap, robot::PowerSource* battery,
-                                std::ostream& out) {
-  spdlog::info("checking the drivers: {}; {}{} (at most {} s for discovery, {} s measuring)", motors->Describe(),
-               mocap->Describe(), battery != nullptr ? "; " + battery->Describe() : "", config.check.discovery_s,
-               config.check.window_s);
-  robot::HealthReport report = robot::CheckDrivers(motors, mocap, battery, config, program::StopRequested());
+                                robot::ImuSource* imu, std::ostream& out) {
+  spdlog::info("checking the drivers: {}; {}{}{} (at most {} s for discovery, {} s measuring)", motors->Describe(),
+               mocap->Describe(), battery != nullptr ? "; " + battery->Describe() : "",
+               imu != nullptr ? "; " + imu->Describe() : "", config.check.discovery_s, config.check.window_s);
+  robot::HealthReport report = robot::CheckDrivers(motors, mocap, battery, imu, config, program::StopRequested());
   report.checks.insert(report.checks.begin(), socket_buffer);
   out << report.Format() << std::flush;
   return report;
@@ -144,9 +144,13 @@ int RunOnRobot(const RobotOptions& run, const robot::RobotConfig& config,
     std::unique_ptr<robot::PowerSource> battery;
     if (config.energy.backend == robot::EnergyBackend::kRos2Battery)
       battery = robot::MakeRos2PowerSource(*drivers, config.energy);
-    spdlog::info("robot {}: {}; {}; energy from {}; control loop at {} Hz", config.name, motors.Describe(),
-                 mocap->Describe(), battery ? battery->Describe() : "the joints (mechanical)", config.control_rate_hz);
-    robot::HealthReport health = CheckHealth(config, socket_buffer, &motors, mocap.get(), battery.get(), run.check ? std::cout : std::cerr);
+    std::unique_ptr<robot::ImuSource> imu;
+    if (config.imu.backend == robot::ImuBackend::kRos2Imu) imu = robot::MakeRos2ImuSource(*drivers, config.imu);
+    spdlog::info("robot {}: {}; {}; energy from {}; heights from {}; control loop at {} Hz", config.name,
+                 motors.Describe(), mocap->Describe(), battery ? battery->Describe() : "the joints (mechanical)",
+                 imu ? imu->Describe() + " (IMU trials, height_source imu)" : "motion capture", config.control_rate_hz);
+    robot::HealthReport health = CheckHealth(config, socket_buffer, &motors, mocap.get(), battery.get(), imu.get(),
+                                             run.check ? std::cout : std::cerr);
     if (run.check) {
       std::cout << (health.ok() ? "the drivers are ready\n" : "failed: " + health.Failures() + "\n");
       return health.ok() ? 0 : 1;
@@ -156,7 +160,7 @@ int RunOnRobot(const RobotOptions& run, const robot::RobotConfig& config,
                 << "); no trial is run until it passes (gaitopt-robot --check re-runs it)\n";
       return 1;
     }
-    robot::RobotBody robot_body(config, &motors, mocap.get(), battery.get());
+    robot::RobotBody robot_body(config, &motors, mocap.get(), battery.get(), imu.get());
     robot::FdLineSource stdin_lines(STDIN_FILENO);
     robot::OperatorConsole console(&stdin_lines, &std::cerr);
     robot::OperatorBody operator_body(&robot_body, &console, &program::StopRequested());
@@ -184,7 +188,8 @@ int Run(RobotOptions run, const program::ProgramOptions& program) {
   }
   if (run.check_config) {
     std::cout << run.config_path << ": ok (" << config->name << ", " << robot::MotorBackendName(config->motors.backend)
-              << " motors, " << robot::MocapBackendName(config->mocap.backend) << " motion capture)\n";
+              << " motors, " << robot::MocapBackendName(config->mocap.backend) << " motion capture"
+              << (config->imu.backend == robot::ImuBackend::kNone ? "" : ", ros2-imu IMU (heights from the IMU)") << ")\n";
     return 0;
   }
   if (run.check) return RunOnRobot(run, *config, std::move(recording).value(), program);

@@ -215,6 +215,63 @@ std::unique_ptr<PowerSource> MakeRos2PowerSource(const wire::Participant& partic
   return std::make_unique<Ros2PowerSource>(participant, config);
 }
 
+std::optional<ImuReading> ImuReadingFrom(const ros2::Imu& msg, std::int64_t source_timestamp_ns) {
+  if (msg.orientation_covariance[0] == -1.0 || msg.linear_acceleration_covariance[0] == -1.0) return std::nullopt;
+  const ros2::Quaternion& q = msg.orientation;
+  const ros2::Vector3& f = msg.linear_acceleration;
+  for (double value : {q.x, q.y, q.z, q.w, f.x, f.y, f.z})
+    if (!std::isfinite(value)) return std::nullopt;
+  const std::int64_t stamp_ns = ros2::ToNanoseconds(msg.header.stamp);
+  ImuReading reading;
+  reading.stamp_unix_s = 1e-9 * static_cast<double>(stamp_ns != 0 ? stamp_ns : source_timestamp_ns);
+  reading.orientation = {q.w, q.x, q.y, q.z};
+  reading.specific_force = {f.x, f.y, f.z};
+  return reading;
+}
+
+namespace {
+
+// A second of readings at 500 Hz: the control loop takes them every tick, but a stalled tick must not
+// lose any (a lost reading is a gap in the trial's acceleration).
+constexpr int kImuDepth = 512;
+
+class Ros2ImuSource : public ImuSource {
+ public:
+  Ros2ImuSource(const wire::Participant& participant, const ImuConfig& config)
+      : reader_(participant, config.topic, ros2::Ros2QosProfile{config.reliable, kImuDepth}) {}
+  Result<std::vector<ImuReading>> Poll() override {
+    Result<std::vector<ros2::Timed<ros2::Imu>>> taken = reader_.TakeTimed(kImuDepth);
+    if (!taken.ok()) return taken.status();
+    taken_ += static_cast<long>(taken->size());
+    std::vector<ImuReading> readings;
+    readings.reserve(taken->size());
+    for (const auto& timed : *taken) {
+      if (std::optional<ImuReading> reading = ImuReadingFrom(timed.msg, timed.source_timestamp_ns)) readings.push_back(*reading);
+      else ++unusable_;
+    }
+    return readings;
+  }
+  std::string Describe() const override {
+    std::string what = "ros2-imu: readings from " + reader_.dds_topic();
+    if (unusable_ > 0)
+      what += " (" + std::to_string(unusable_) + " without an orientation or a finite acceleration dropped)";
+    return what;
+  }
+  LinkStatus Link() const override { return {reader_.dds_topic(), reader_.MatchedWriters()}; }
+  long MessagesTaken() const override { return taken_; }
+
+ private:
+  ros2::Ros2Reader<ros2::Imu> reader_;
+  long taken_ = 0;
+  long unusable_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<ImuSource> MakeRos2ImuSource(const wire::Participant& participant, const ImuConfig& config) {
+  return std::make_unique<Ros2ImuSource>(participant, config);
+}
+
 std::unique_ptr<MocapSource> MakeRos2MocapSource(const wire::Participant& participant, const MocapConfig& config) {
   switch (config.backend) {
     case MocapBackend::kRos2Transform: return std::make_unique<Ros2MocapSource<ros2::TransformStamped>>(participant, config);

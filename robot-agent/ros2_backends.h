@@ -8,6 +8,7 @@
 //    Frames are stamped by the bridge (the DDS source time when the stamp is 0). The FramesFrom*
 //    functions turn one message into frames, without DDS.
 //  - the ros2-battery power source: sensor_msgs/BatteryState readings (voltage, current) of the battery.
+//  - the ros2-imu source: sensor_msgs/Imu readings (orientation, specific force) of the on-board IMU.
 // Constructors throw wire::DdsError when DDS refuses an entity; afterwards errors are values.
 #pragma once
 
@@ -19,6 +20,7 @@
 
 #include "idl/dds.h"
 #include "idl/ros2_messages.h"
+#include "robot-agent/imu_source.h"
 #include "robot-agent/mocap_source.h"
 #include "robot-agent/motor_bus.h"
 #include "robot-agent/power_source.h"
@@ -67,6 +69,15 @@ std::optional<PowerSample> PowerSampleFrom(const wire::ros2::BatteryState& msg, 
 // The ros2-battery power source: sensor_msgs/BatteryState on config.topic. Throws wire::DdsError when DDS
 // refuses the reader.
 std::unique_ptr<PowerSource> MakeRos2PowerSource(const wire::Participant& participant, const EnergyConfig& config);
+
+// An IMU reading from an Imu message (stamped by its header, else the DDS source time); nullopt when the
+// driver provides no orientation or no acceleration (covariance element 0 is -1: a raw IMU driver without
+// an attitude filter) or a value is not finite.
+std::optional<ImuReading> ImuReadingFrom(const wire::ros2::Imu& msg, std::int64_t source_timestamp_ns);
+
+// The ros2-imu source: sensor_msgs/Imu on config.topic. Its Describe() says how many messages it dropped
+// for want of an orientation. Throws wire::DdsError when DDS refuses the reader.
+std::unique_ptr<ImuSource> MakeRos2ImuSource(const wire::Participant& participant, const ImuConfig& config);
 
 // The ROS 2 motion-capture source of config.backend (any but csv). Throws wire::DdsError when DDS
 // refuses the reader.

@@ -29,11 +29,12 @@ gaitopt_integration_test(robot_mocap_backends 131)
 gaitopt_integration_test(robot_check 132)
 gaitopt_integration_test(robot_battery 136)
 gaitopt_integration_test(imu_study 137)
+gaitopt_integration_test(robot_imu 162)
 # The robot agent's real-time loop against the real-time emulator: their traces are compared with the
 # emulator's record to the millimetre, so these run alone, not beside tests that load both cores.
 set_tests_properties(integration.robot_emulator integration.robot_safety integration.robot_mocap_backends
                      integration.robot_check
-                     integration.robot_battery PROPERTIES RUN_SERIAL TRUE)
+                     integration.robot_battery integration.robot_imu PROPERTIES RUN_SERIAL TRUE)
 gaitopt_integration_test(ucl_study 112)
 gaitopt_integration_test(install 113)
 gaitopt_integration_test(two_servers 114)

@@ -160,6 +160,34 @@ TEST(HealthCheck, AConfiguredBatteryMustPublishReadingsAtItsRate) {
   EXPECT_NE(Find(report, "battery.topic").detail.find("rt/battery_state: no publisher matched"), std::string::npos);
 }
 
+TEST(HealthCheck, AConfiguredImuMustPublishOrientedReadingsAtItsRate) {
+  RobotConfig config = Config();
+  config.imu.backend = ImuBackend::kRos2Imu;
+  config.imu.rate_hz = 500.0;
+  DriverObservation seen = Healthy();
+  seen.imu_configured = true;
+  seen.imu = {"rt/imu/data", 1};
+  seen.imu_messages = 600;
+  seen.imu_readings = 500;
+  seen.imu_ages_s.assign(500, 0.002);
+  HealthReport report = EvaluateDrivers(seen, config);
+  EXPECT_TRUE(report.ok()) << report.Format();
+  // A raw driver: messages arrive, none with an orientation.
+  seen.imu_readings = 0;
+  seen.imu_ages_s.clear();
+  report = EvaluateDrivers(seen, config);
+  EXPECT_EQ(report.Failures(), "imu.orientation, imu.rate, imu.stamps");
+  EXPECT_NE(Find(report, "imu.orientation").detail.find("imu_filter_madgwick"), std::string::npos);
+  // Oriented readings at half the rate, and stale.
+  seen.imu_readings = 250;
+  seen.imu_ages_s.assign(250, 0.5);
+  EXPECT_EQ(EvaluateDrivers(seen, config).Failures(), "imu.rate, imu.stamps");
+  seen.imu = {"rt/imu/data", 0};
+  seen.imu_messages = seen.imu_readings = 0;
+  report = EvaluateDrivers(seen, config);
+  EXPECT_NE(Find(report, "imu.topic").detail.find("rt/imu/data: no publisher matched"), std::string::npos);
+}
+
 TEST(HealthCheck, CsvReplayHasNoLiveMocapToCheck) {
   RobotConfig config = Config();
   config.mocap.backend = MocapBackend::kCsv;

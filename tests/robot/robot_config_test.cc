@@ -26,6 +26,16 @@ std::string With(const std::string& insert) {
   return text.substr(0, text.rfind('}')) + ", " + insert + "}";
 }
 
+TEST(RobotConfig, ExampleWithoutMotionCaptureReadsTheImuAndOdometry) {
+  Result<RobotConfig> config = LoadRobotConfig(std::string(GAITOPT_SOURCE_DIR) + "/deploy/robots/qrhex-imu.json");
+  ASSERT_TRUE(config.ok()) << config.message();
+  EXPECT_EQ(config->imu.backend, ImuBackend::kRos2Imu);
+  EXPECT_EQ(config->imu.topic, "imu/data");
+  EXPECT_EQ(config->imu.rate_hz, 500.0);  // the emulator's default
+  EXPECT_EQ(config->mocap.backend, MocapBackend::kRos2Odometry);
+  EXPECT_EQ(config->mocap.topic, "odom");
+}
+
 TEST(RobotConfig, ExampleForQrhexParsesAndMatchesTheEmulatorsDefaults) {
   Result<RobotConfig> config = LoadRobotConfig(std::string(GAITOPT_SOURCE_DIR) + "/deploy/robots/qrhex.json");
   ASSERT_TRUE(config.ok()) << config.message();
@@ -74,6 +84,21 @@ TEST(RobotConfig, EnergyIsMechanicalUnlessABatteryTopicIsConfigured) {
   EXPECT_NE(ErrorOf(With(R"("energy": {"backend": "ros2-battery", "topic": ""})")).find("energy.topic must not be empty"),
             std::string::npos);
   EXPECT_NE(ErrorOf(With(R"("energy": {"topik": "x"})")).find("unknown field energy.topik"), std::string::npos);
+  // The IMU: none by default; ros2-imu reads sensor_msgs/Imu at the rate the server accepts.
+  EXPECT_EQ(ParseRobotConfig(kMinimal)->imu.backend, ImuBackend::kNone);
+  Result<RobotConfig> with_imu =
+      ParseRobotConfig(With(R"("imu": {"backend": "ros2-imu", "topic": "imu/filtered", "rate_hz": 400, "max_gap_s": 0.01})"));
+  ASSERT_TRUE(with_imu.ok()) << with_imu.message();
+  EXPECT_EQ(with_imu->imu.backend, ImuBackend::kRos2Imu);
+  EXPECT_EQ(with_imu->imu.topic, "imu/filtered");
+  EXPECT_EQ(with_imu->imu.rate_hz, 400.0);
+  EXPECT_EQ(with_imu->imu.max_gap_s, 0.01);
+  EXPECT_NE(ErrorOf(With(R"("imu": {"backend": "mpu6050"})")).find("imu.backend must be \"none\" or \"ros2-imu\""),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(With(R"("imu": {"backend": "ros2-imu", "rate_hz": 20})")).find("imu.rate_hz must be in [50, 4000]"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(With(R"("imu": {"backend": "ros2-imu", "topic": ""})")).find("imu.topic must not be empty"),
+            std::string::npos);
 }
 
 TEST(RobotConfig, MinimalConfigTakesDefaultsAndDirections) {

@@ -193,5 +193,32 @@ TEST(Ros2Battery, ReadingsCarryTheStampVoltageAndCurrentAndUnmeasuredOnesAreDrop
   EXPECT_FALSE(PowerSampleFrom(msg, 7).has_value());
 }
 
+TEST(Ros2Imu, ReadingsCarryTheOrientationAndSpecificForceOfOrientedMessages) {
+  wire::ros2::Imu msg;
+  msg.header.stamp = {1797480003, 250000000};
+  msg.orientation = {0.1, -0.2, 0.3, 0.9};  // x, y, z, w
+  msg.linear_acceleration = {0.5, -0.25, 9.9};
+  std::optional<ImuReading> reading = ImuReadingFrom(msg, 7);
+  ASSERT_TRUE(reading.has_value());
+  EXPECT_DOUBLE_EQ(reading->stamp_unix_s, 1797480003.25);
+  EXPECT_EQ(reading->orientation.w, 0.9);
+  EXPECT_EQ(reading->orientation.x, 0.1);
+  EXPECT_EQ(reading->orientation.z, 0.3);
+  EXPECT_EQ(reading->specific_force.y, -0.25);
+  EXPECT_EQ(reading->specific_force.z, 9.9);
+  msg.header.stamp = {0, 0};
+  EXPECT_DOUBLE_EQ(ImuReadingFrom(msg, 2'500'000'000)->stamp_unix_s, 2.5);  // the DDS source time
+  // A raw driver marks the orientation it does not estimate; an acceleration may be missing too.
+  wire::ros2::Imu raw = msg;
+  raw.orientation_covariance[0] = -1.0;
+  EXPECT_FALSE(ImuReadingFrom(raw, 7).has_value());
+  raw = msg;
+  raw.linear_acceleration_covariance[0] = -1.0;
+  EXPECT_FALSE(ImuReadingFrom(raw, 7).has_value());
+  raw = msg;
+  raw.linear_acceleration.z = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(ImuReadingFrom(raw, 7).has_value());
+}
+
 }  // namespace
 }  // namespace gaitopt::robot

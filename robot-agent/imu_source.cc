@@ -1,0 +1,60 @@
+#include "robot-agent/imu_source.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace gaitopt::robot {
+
+Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const ImuWindow& window) {
+  const long samples = std::lround(window.duration_s * window.sample_rate_hz);
+  if (!(window.sample_rate_hz > 0.0) || samples < 1) return Status::InvalidArgument("IMU window holds no samples");
+  struct Point {
+    double t_s, accel_z;
+  };
+  std::vector<Point> points;
+  points.reserve(readings.size());
+  for (const ImuReading& reading : readings) {
+    Result<double> accel_z = VerticalAcceleration(reading.orientation, reading.specific_force);
+    if (accel_z.ok() && std::isfinite(reading.stamp_unix_s))
+      points.push_back({reading.stamp_unix_s - window.start_unix_s, *accel_z});
+  }
+  std::sort(points.begin(), points.end(), [](const Point& a, const Point& b) { return a.t_s < b.t_s; });
+  const double last_t_s = static_cast<double>(samples - 1) / window.sample_rate_hz;
+  char text[200];
+  if (points.empty() || points.back().t_s < 0.0 || points.front().t_s > last_t_s) {
+    std::snprintf(text, sizeof text, "the IMU sent no reading during the %.3g s gait", window.duration_s);
+    return Status::InvalidArgument(text);
+  }
+  ImuTrace imu;
+  imu.sample_rate_hz = window.sample_rate_hz;
+  imu.t_s.reserve(static_cast<std::size_t>(samples));
+  imu.accel_z_mps2.reserve(static_cast<std::size_t>(samples));
+  std::size_t next = 0;  // the first reading after the grid time
+  for (long k = 0; k < samples; ++k) {
+    const double t_s = static_cast<double>(k) / window.sample_rate_hz;
+    while (next < points.size() && points[next].t_s <= t_s) ++next;
+    const bool has_before = next > 0, has_after = next < points.size();
+    const double gap_from = has_before ? points[next - 1].t_s : 0.0;
+    const double gap_to = has_after ? points[next].t_s : last_t_s;
+    const bool exact = has_before && points[next - 1].t_s == t_s;
+    if (!exact && gap_to - gap_from > window.max_gap_s) {
+      std::snprintf(text, sizeof text, "IMU gap of %.3f s at t = %.3f s (imu.max_gap_s %.3g)", gap_to - gap_from,
+                    gap_from, window.max_gap_s);
+      return Status::InvalidArgument(text);
+    }
+    double accel_z;
+    if (!has_before) accel_z = points[next].accel_z;
+    else if (!has_after || exact) accel_z = points[next - 1].accel_z;
+    else {
+      const Point& a = points[next - 1];
+      const Point& b = points[next];
+      accel_z = b.t_s > a.t_s ? a.accel_z + (t_s - a.t_s) / (b.t_s - a.t_s) * (b.accel_z - a.accel_z) : a.accel_z;
+    }
+    imu.t_s.push_back(t_s);
+    imu.accel_z_mps2.push_back(accel_z);
+  }
+  return imu;
+}
+
+}  // namespace gaitopt::robot

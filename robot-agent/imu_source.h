@@ -1,0 +1,51 @@
+// ImuSource: the robot's on-board IMU, for trials scored without motion capture (a study's
+// cost.height_source imu). Implementations: the ros2-imu back end (sensor_msgs/Imu from an attitude
+// filter, MakeRos2ImuSource in ros2_backends.h). BuildImuTrace turns a gait's readings into the trial's
+// ImuTrace: each reading's world-vertical acceleration with gravity removed (gait/imu.h
+// VerticalAcceleration, from the reading's own orientation, so the IMU may be mounted in any attitude),
+// resampled onto the uniform grid the server scores. Used from the control-loop thread only.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "gait/imu.h"
+#include "gait/status.h"
+#include "gait/trace.h"
+#include "robot-agent/motor_bus.h"
+
+namespace gaitopt::robot {
+
+// One IMU reading: the IMU frame's orientation in the z-up world frame and the specific force its
+// accelerometer measures in its own frame (+g on z at rest and level), as sensor_msgs/Imu carries them.
+struct ImuReading {
+  double stamp_unix_s = 0.0;
+  Quaternion orientation;
+  Vector3 specific_force;
+};
+
+class ImuSource {
+ public:
+  virtual ~ImuSource() = default;
+  // Readings received since the last call that carry an orientation and an acceleration, oldest first.
+  virtual Result<std::vector<ImuReading>> Poll() = 0;
+  virtual std::string Describe() const = 0;
+  virtual LinkStatus Link() const { return {}; }
+  virtual long MessagesTaken() const { return 0; }
+};
+
+struct ImuWindow {
+  double start_unix_s = 0.0;  // trace time 0: the gait's start
+  double duration_s = 0.0;
+  double sample_rate_hz = 500.0;
+  double max_gap_s = 0.02;
+};
+
+// The gait's vertical acceleration on t_k = k / rate, k = 0 .. round(duration * rate) - 1 (trace time),
+// interpolated linearly between the readings (any order) around each grid point. A reading whose values
+// are not finite or whose orientation is not a rotation counts as missing. Fails with "IMU gap of G s at
+// t = T s (imu.max_gap_s ...)" when readings around a grid point, or the window's edge and the first or
+// last reading, are further apart than max_gap_s.
+Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const ImuWindow& window);
+
+}  // namespace gaitopt::robot

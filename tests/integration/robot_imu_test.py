@@ -1,0 +1,92 @@
+"""A study without motion capture, end to end over the ROS 2 topics: `gaitopt-sim emulate` publishes the
+emulated QRHex's on-board IMU (sensor_msgs/Imu, consumer-grade noise) and its own pose estimate
+(nav_msgs/Odometry), and gaitopt-robot with imu.backend ros2-imu and mocap.backend ros2-odometry completes
+a study whose cost.height_source is imu. Each stored trial says so, holds no heights, and holds the IMU's
+world-vertical acceleration at 500 Hz on the trial's clock: filtered with a triangle of half-width h it
+is the second difference (z(t+h) - 2 z(t) + z(t-h)) / h^2 of the emulator's noise-free record of the
+body height, which checks the rotation, the gravity removal and the time base at once."""
+
+import bisect
+import math
+import os
+import re
+import signal
+import struct
+
+from emulator_record import load_record, robot_study, write_robot_config
+from harness import run
+
+BUDGET = 2
+DURATION_S = 4.0
+IMU_RATE_HZ = 500
+H_S = 0.04  # the triangle's half-width
+
+
+def height_at(record, times, t_unix):
+    k = bisect.bisect(times, t_unix)
+    assert 0 < k < len(record), f"the record does not cover {t_unix}"
+    a, b = record[k - 1], record[k]
+    return a[2] + (b[2] - a[2]) * (t_unix - a[0]) / (b[0] - a[0])
+
+
+def main(cluster):
+    cluster.start_server()
+    study = robot_study("imu-robot", BUDGET, DURATION_S)
+    study["cost"]["height_source"] = "imu"
+    cluster.create_study(study)
+    record_path = os.path.join(cluster.dir, "emulator-record.csv")
+    emulator = cluster._spawn("emulator", [cluster.binary("sim-agent/gaitopt-sim"), "emulate", "--record", record_path,
+                                           "--seed", "7", "--mocap-message", "odometry", "--pose-topic", "odom",
+                                           "--imu-topic", "imu/data", "--imu-rate-hz", str(IMU_RATE_HZ)])
+    config = write_robot_config(cluster, "robot-imu.json", {"backend": "ros2-odometry", "topic": "odom"},
+                                change=lambda c: c.update({"imu": {"backend": "ros2-imu", "topic": "imu/data",
+                                                                   "rate_hz": IMU_RATE_HZ}}))
+    robot = cluster._spawn("robot", [cluster.binary("robot-agent/gaitopt-robot"), "--study", "imu-robot", "--config",
+                                     config, "--auto", "--agent-id", "robot-imu", "--outbox",
+                                     cluster.outbox_path("robot-imu")])
+    cluster.wait_for(lambda: cluster.study_progress("imu-robot")["completed"] == BUDGET, 150,
+                     f"{BUDGET} completed trials (robot log: {cluster.dir}/robot.log)")
+    assert robot.wait(timeout=30) == 0, "gaitopt-robot did not exit cleanly when the study completed"
+    cluster.kill(emulator, signal.SIGTERM)
+    assert emulator.returncode == 0, "the emulator did not stop cleanly"
+    log = cluster.log("robot")
+    for check in ("imu.topic", "imu.orientation", "imu.rate", "imu.stamps"):
+        assert f"check {check} ok" in log, f"the health check did not pass {check}:\n{log[-3000:]}"
+
+    starts = {int(m.group(1)): float(m.group(2)) for m in re.finditer(r"trial (\d+): gait started at ([0-9.]+)", log)}
+    record = load_record(record_path)
+    times = [row[0] for row in record]
+    rows = cluster.query("SELECT t.id, t.height_source, t.harmonic_score, t.speed_mps, length(tr.z_m), tr.samples, "
+                         "it.samples, it.sample_rate_hz, it.t_s, it.accel_z_mps2 FROM trials t "
+                         "JOIN traces tr ON tr.trial_id = t.id JOIN imu_traces it ON it.trial_id = t.id "
+                         "JOIN studies s ON s.id = t.study_id WHERE s.name = 'imu-robot' AND t.state = 'completed'")
+    assert len(rows) == BUDGET, rows
+    for trial_id, source, score, speed, z_bytes, samples, n, rate, t_blob, a_blob in rows:
+        assert source == "imu" and z_bytes == 0 and samples == round(DURATION_S * 100), (trial_id, source, z_bytes, samples)
+        assert n == round(DURATION_S * IMU_RATE_HZ) and rate == IMU_RATE_HZ, f"trial {trial_id}: {n} samples at {rate} Hz"
+        assert math.isfinite(score) and score > 1.0 and speed >= 0.0, (trial_id, score, speed)
+        t = struct.unpack(f"<{n}d", t_blob)
+        a = struct.unpack(f"<{n}d", a_blob)
+        start = starts[trial_id]
+        half = round(H_S * IMU_RATE_HZ)
+        dt = 1.0 / IMU_RATE_HZ
+        errors, truths = [], []
+        for k in range(half, n - half, 5):
+            filtered = sum((1.0 - abs(j) / half) * a[k + j] for j in range(-half + 1, half)) * dt / H_S
+            z = [height_at(record, times, start + t[k] + s) for s in (-H_S, 0.0, H_S)]
+            second = (z[0] - 2.0 * z[1] + z[2]) / (H_S * H_S)
+            errors.append(filtered - second)
+            truths.append(second)
+        rms = lambda v: math.sqrt(sum(x * x for x in v) / len(v))
+        print(f"trial {trial_id}: IMU vertical acceleration (triangle h = {H_S} s) against the record's second "
+              f"difference: rms {rms(truths):.3f} m/s^2, error rms {rms(errors):.3f} m/s^2 "
+              f"({100 * rms(errors) / rms(truths):.1f}%); S {score:.3f}, speed {speed:.3f} m/s")
+        assert rms(truths) > 0.5, f"trial {trial_id}: the body barely accelerated ({rms(truths)} m/s^2 rms)"
+        assert rms(errors) < 0.1 * rms(truths), f"trial {trial_id}: the stored acceleration is not the body's"
+    listed = cluster.cli_json("trials", "imu-robot")
+    assert all(t["height_source"] == "imu" for t in listed["trials"] if t["state"] == "completed"), listed
+    assert cluster.query("PRAGMA integrity_check")[0][0] == "ok"
+
+
+if __name__ == "__main__":
+    run(main)
