@@ -42,6 +42,9 @@ Result<TrialRequest> ToRequest(const wire::TrialAssignmentMsg& assignment) {
     return Status::InvalidArgument("assignment sample_rate_hz must be in [1, 2000]");
   request.duration_s = assignment.duration_s;
   request.sample_rate_hz = assignment.sample_rate_hz;
+  if (!(assignment.settle_s >= 0.0 && assignment.settle_s < assignment.duration_s))
+    return Status::InvalidArgument("assignment settle_s must be in [0, duration_s)");
+  request.settle_s = assignment.settle_s;
   return request;
 }
 

@@ -280,6 +280,21 @@ Result<GaitMetrics> ScoreImuTrial(const Trace& track, const ImuTrace& imu, doubl
   return Metrics(*spectrum, *speed, settings);
 }
 
+Result<GaitMetrics> WithOperatorSpeed(const GaitMetrics& metrics, double distance_m, double duration_s,
+                                      const CostSettings& settings) {
+  if (!std::isfinite(distance_m) || distance_m < 0.0)
+    return Status::InvalidArgument(Message("the operator's distance must be finite and >= 0 m, got ", distance_m));
+  const double span_s = duration_s - settings.settle_s;
+  if (!std::isfinite(span_s) || span_s <= 0.0)
+    return Status::InvalidArgument(Message("no time between settle_s ", settings.settle_s, " s and the trial's end ",
+                                           duration_s, " s"));
+  GaitMetrics measured = metrics;
+  measured.speed_mps = distance_m / span_s;
+  measured.reward = (1.0 - settings.alpha) * measured.speed_mps + settings.alpha * measured.harmonic_score;
+  measured.cost = -measured.reward;
+  return measured;
+}
+
 double DistanceTravelled(const Trace& trace) {
   if (trace.x_m.empty() || trace.y_m.empty()) return 0.0;
   return std::hypot(trace.x_m.back() - trace.x_m.front(), trace.y_m.back() - trace.y_m.front());

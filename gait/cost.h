@@ -114,6 +114,13 @@ double DistanceTravelled(const Trace& trace);
 // and SpectrumOfAcceleration do, and on an IMU whose rate or times do not match its samples.
 Result<GaitMetrics> ScoreImuTrial(const Trace& track, const ImuTrace& imu, double frequency_hz, const CostSettings& settings);
 
+// The metrics of a trial whose speed an operator measured (speed source "operator"): mu = distance_m /
+// (duration_s - settle_s), the distance between floor marks made at the settle time and at the end of the
+// gait, with R and C recomputed from it; S is metrics' own. Fails, naming the input, when the distance is
+// not finite and non-negative or the settings leave no time after the settle time.
+Result<GaitMetrics> WithOperatorSpeed(const GaitMetrics& metrics, double distance_m, double duration_s,
+                                      const CostSettings& settings);
+
 // Specific resistance eps = E / (m g d); nullopt when the distance is under 1 cm or inputs are not
 // positive and finite.
 std::optional<double> SpecificResistance(double energy_j, double mass_kg, double distance_m);

@@ -27,6 +27,9 @@ struct TrialRequest {
   BuehlerGait gait;
   double duration_s = 0.0;
   double sample_rate_hz = 0.0;
+  // The study's cost.settle_s: the speed is measured from this time of the gait to its end (where an
+  // operator marks the floor, speed source "operator"). 0 from a server that does not send it.
+  double settle_s = 0.0;
 };
 
 // An on-board IMU's reading of the body's vertical acceleration (gait/imu.h: world frame, gravity
@@ -42,6 +45,16 @@ struct ImuTrace {
 // agent from before IMUs, which measures heights.
 inline constexpr const char* kHeightSources[] = {"mocap", "imu"};
 inline bool IsHeightSource(const std::string& name) { return name == "mocap" || name == "imu"; }
+
+// Where a trial's speed (mu) came from: the planar track of motion capture ("mocap", or the simulator's
+// track), of the robot's own pose estimate ("odometry", nav_msgs/Odometry), or the distance an operator
+// measured between floor marks at the settle time and at the end of the gait ("operator",
+// TrialOutcome::operator_distance_m; the speed is that over duration - settle_s). "" on the wire is an
+// agent from before speed sources: mocap.
+inline constexpr const char* kSpeedSources[] = {"mocap", "odometry", "operator"};
+inline bool IsSpeedSource(const std::string& name) {
+  return name == "mocap" || name == "odometry" || name == "operator";
+}
 
 enum class OutcomeKind { kCompleted, kFailed, kAborted };
 
@@ -74,6 +87,9 @@ struct TrialOutcome {
   // kHeightSources: "imu" when the heights are absent (trace.z_m empty) and imu holds the acceleration.
   std::string height_source = "mocap";
   ImuTrace imu;  // empty unless height_source is "imu"
+  // kSpeedSources. For "operator", operator_distance_m is the distance between the marks, m.
+  std::string speed_source = "mocap";
+  std::optional<double> operator_distance_m;
 };
 
 // energy_j's sources: the battery's electrical energy (sensor_msgs/BatteryState), the joints' mechanical

@@ -135,6 +135,7 @@ struct Wire<TrialAssignmentMsg> {
     c->sample_rate_hz = m.sample_rate_hz;
     c->parameter_names = Borrow(m.parameter_names, scratch);
     c->parameter_values = Borrow(m.parameter_values);
+    c->settle_s = m.settle_s;
   }
   static TrialAssignmentMsg FromWire(const C& c) {
     TrialAssignmentMsg m;
@@ -155,6 +156,7 @@ struct Wire<TrialAssignmentMsg> {
     m.sample_rate_hz = c.sample_rate_hz;
     m.parameter_names = Copy(c.parameter_names);
     m.parameter_values = Copy(c.parameter_values);
+    m.settle_s = c.settle_s;
     return m;
   }
 };
@@ -207,6 +209,9 @@ struct Wire<TrialResultMsg> {
     c->imu_rate_hz = outcome.imu.sample_rate_hz;
     c->imu_t_s = Borrow(outcome.imu.t_s);
     c->imu_accel_z = Borrow(outcome.imu.accel_z_mps2);
+    c->speed_source = Borrow(outcome.speed_source);
+    c->has_operator_distance = outcome.operator_distance_m.has_value();
+    c->operator_distance_m = outcome.operator_distance_m.value_or(0.0);
   }
   static TrialResultMsg FromWire(const C& c) {
     TrialResultMsg m;
@@ -226,6 +231,9 @@ struct Wire<TrialResultMsg> {
     outcome.height_source = Copy(c.height_source);
     if (outcome.height_source.empty()) outcome.height_source = "mocap";
     outcome.imu = ImuTrace{c.imu_rate_hz, Copy(c.imu_t_s), Copy(c.imu_accel_z)};
+    outcome.speed_source = Copy(c.speed_source);
+    if (outcome.speed_source.empty()) outcome.speed_source = "mocap";
+    if (c.has_operator_distance) outcome.operator_distance_m = c.operator_distance_m;
     return m;
   }
 };

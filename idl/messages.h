@@ -69,6 +69,7 @@ struct TrialAssignmentMsg {
   double sample_rate_hz = 0.0;
   std::vector<std::string> parameter_names;
   std::vector<double> parameter_values;
+  double settle_s = 0.0;  // the study's cost.settle_s
 };
 
 using TrialResultMsg = TrialResult;  // gait/trace.h: one description of a result

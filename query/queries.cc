@@ -63,6 +63,8 @@ json TrialJson(const TrialRow& trial, const std::vector<std::string>& names) {
   row["energy_source"] = has && !m.energy_source.empty() ? json(m.energy_source) : json(nullptr);
   row["late_feedback_fraction"] = Optional(m.late_feedback_fraction);
   row["height_source"] = has ? json(m.height_source) : json(nullptr);
+  row["speed_source"] = has ? json(m.speed_source) : json(nullptr);
+  row["operator_distance_m"] = Optional(m.operator_distance_m);
   return row;
 }
 

@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <numeric>
 
 #include "gait/cost.h"
@@ -138,6 +139,22 @@ OperatorVerdict OperatorConsole::AfterTrial(const TrialOutcome& outcome, const s
   }
 }
 
+std::optional<double> OperatorConsole::AskDistance(const std::atomic<bool>& stop) {
+  constexpr double kMaxDistanceM = 1000.0;
+  for (;;) {
+    *output_ << "distance between the start and end marks, m: " << std::flush;
+    const std::optional<std::string> line = input_->ReadLine(stop);
+    if (!line) return std::nullopt;
+    const std::string answer = Trim(*line);
+    char* end = nullptr;
+    const double metres = std::strtod(answer.c_str(), &end);
+    if (!answer.empty() && end == answer.c_str() + answer.size() && std::isfinite(metres) && metres >= 0.0 &&
+        metres <= kMaxDistanceM)
+      return metres;
+    *output_ << "not a distance in metres in [0, 1000]: \"" << answer << "\"\n";
+  }
+}
+
 TrialOutcome OperatorBody::RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) {
   TrialOutcome outcome;
   outcome.kind = OutcomeKind::kAborted;
@@ -161,6 +178,17 @@ TrialOutcome OperatorBody::RunTrial(const TrialRequest& request, const std::atom
   if (!verdict.accepted) {
     outcome.kind = OutcomeKind::kFailed;
     outcome.reason = "rejected by the operator: " + verdict.reason;
+    return outcome;
+  }
+  if (ask_distance_) {
+    const std::optional<double> distance = console_->AskDistance(stop);
+    if (!distance) {
+      outcome.kind = OutcomeKind::kAborted;
+      outcome.reason = "no distance between the marks was entered";
+      return outcome;
+    }
+    outcome.speed_source = "operator";
+    outcome.operator_distance_m = *distance;
   }
   return outcome;
 }

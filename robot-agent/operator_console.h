@@ -1,7 +1,9 @@
 // Operator mode of gaitopt-robot: before each trial the operator sees the gait and
 // presses Enter to run it, or types "s" (skip) or "q" (quit); after a completed trial they accept it
 // (Enter) or reject it with a reason ("r slipped on the cable"), which reports the trial failed with
-// that reason. --auto runs without asking. Input comes from a LineSource (stdin, or a pipe in tests);
+// that reason. With the speed measured on the floor (trace.speed_source operator), an accepted trial then
+// asks for the distance between the marks the operator made at the settle time and at the end of the gait.
+// --auto runs without asking. Input comes from a LineSource (stdin, or a pipe in tests);
 // prompts go to an ostream (stderr: stdout stays for program output). Used from the agent's thread.
 #pragma once
 
@@ -54,6 +56,9 @@ class OperatorConsole {
   // Shows the outcome, asks until it gets Enter/a/accept or r/reject (with a reason, asked for when
   // missing). End of input or a stop accepts: the data were measured; rejecting needs a person.
   OperatorVerdict AfterTrial(const TrialOutcome& outcome, const std::atomic<bool>& stop);
+  // Asks for the distance between the operator's two floor marks, m, until it gets a number in [0, 1000];
+  // nullopt at end of input or once stop is set.
+  std::optional<double> AskDistance(const std::atomic<bool>& stop);
   // Shows an outcome (samples, distance, height, jitter, reason) without asking.
   void ShowOutcome(const TrialOutcome& outcome);
 
@@ -64,17 +69,20 @@ class OperatorConsole {
 
 // A Body that asks the operator around each trial of another Body. Skip: the trial is reported aborted
 // ("skipped by the operator") without moving. Quit: *quit is set (the agent stops) and the trial is
-// reported aborted. Reject: the trial is reported failed with the operator's reason.
+// reported aborted. Reject: the trial is reported failed with the operator's reason. ask_distance: an
+// accepted trial carries the operator's distance (speed_source "operator"), and one whose distance is not
+// given (end of input, a stop) is reported aborted, to run again.
 class OperatorBody : public agent::Body {
  public:
-  OperatorBody(agent::Body* inner, OperatorConsole* console, std::atomic<bool>* quit)
-      : inner_(inner), console_(console), quit_(quit) {}
+  OperatorBody(agent::Body* inner, OperatorConsole* console, std::atomic<bool>* quit, bool ask_distance = false)
+      : inner_(inner), console_(console), quit_(quit), ask_distance_(ask_distance) {}
   TrialOutcome RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) override;
 
  private:
   agent::Body* inner_;
   OperatorConsole* console_;
   std::atomic<bool>* quit_;
+  bool ask_distance_;
 };
 
 }  // namespace gaitopt::robot

@@ -38,6 +38,7 @@ class TrialRun {
   std::optional<std::string> CheckSafety(double t_s, const LegAngles& setpoint);
   void BeginStop(double t_s, const std::string& reason, OutcomeKind kind);
   void MeasureStandingIfDue(double t_s, const TrialPlan& plan);
+  void AnnounceMarksIfDue(double t_s, const TrialPlan& plan);
   TrialOutcome Finish(const TrialPlan& plan);
   TrialOutcome Fail(const std::string& reason) {
     TrialOutcome outcome;
@@ -75,6 +76,7 @@ class TrialRun {
   double worst_feedback_lag_s_ = 0.0;
   std::int64_t command_failures_ = 0;
 
+  bool start_marked_ = false, end_marked_ = false;  // trace.speed_source operator: the marks announced
   std::optional<Ramp> stop_ramp_;
   std::string stop_reason_;
   OutcomeKind stop_kind_ = OutcomeKind::kFailed;
@@ -165,6 +167,20 @@ void TrialRun::MeasureStandingIfDue(double t_s, const TrialPlan& plan) {
                standing_->attitude.roll_rad);
 }
 
+void TrialRun::AnnounceMarksIfDue(double t_s, const TrialPlan& plan) {
+  if (!config_.trace.operator_speed) return;
+  if (!start_marked_ && t_s >= plan.gait_start_s() + request_.settle_s) {
+    start_marked_ = true;
+    spdlog::warn("trial {}: MARK the floor under the body centre now: the start of the measured distance "
+                 "({:.3g} s into the gait)", request_.trial_id, request_.settle_s);
+  }
+  if (!end_marked_ && t_s >= plan.gait_start_s() + request_.duration_s) {
+    end_marked_ = true;
+    spdlog::warn("trial {}: MARK the floor under the body centre now: the end of the measured distance",
+                 request_.trial_id);
+  }
+}
+
 TrialOutcome TrialRun::Execute() {
   mocap_.Restart(UnixNow());
   unix0_ = UnixNow();
@@ -191,6 +207,7 @@ TrialOutcome TrialRun::Execute() {
     } else {
       if (phase == TrialPhase::kDone) break;
       MeasureStandingIfDue(t_s, plan);
+      AnnounceMarksIfDue(t_s, plan);
       setpoint = plan.SetpointAt(t_s);
       if (stop_.load()) BeginStop(t_s, "interrupted (SIGINT/SIGTERM)", OutcomeKind::kAborted);
       else if (auto reason = stop_ramp_ ? std::nullopt : CheckSafety(t_s, setpoint))
@@ -244,6 +261,8 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
   }
   outcome.kind = OutcomeKind::kCompleted;
   outcome.trace = std::move(trace).value();
+  // The operator's distance, when asked for, replaces it after the trial (OperatorBody).
+  outcome.speed_source = config_.mocap.backend == MocapBackend::kRos2Odometry ? "odometry" : "mocap";
   if (battery_ != nullptr) {
     Result<double> drawn = BatteryEnergy(power_, gait_start_unix_s, gait_start_unix_s + request_.duration_s,
                                          config_.energy.max_gap_s);

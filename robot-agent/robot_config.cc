@@ -265,6 +265,11 @@ Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::st
     Fields t(*trace, "trace", &error);
     t.Number("max_gap_s", 0.0, 5.0, &config.trace.max_gap_s);
     t.Number("max_feedback_lag_s", 0.001, 5.0, &config.trace.max_feedback_lag_s);
+    std::string speed_source = "track";
+    t.Text("speed_source", &speed_source);
+    if (speed_source == "operator") config.trace.operator_speed = true;
+    else if (speed_source != "track")
+      t.Fail("trace.speed_source must be \"track\" or \"operator\", got \"" + speed_source + "\"");
     t.RejectUnknown();
   }
   if (const json* energy = f.Find("energy"); energy != nullptr) {

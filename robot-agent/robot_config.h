@@ -93,6 +93,11 @@ struct TraceConfig {
   // trial reports the late share of its gait's ticks (late_feedback_fraction), which the study judges
   // (drivers, or an emulator, behind real time: states delivered late or not at all).
   double max_feedback_lag_s = 0.02;
+  // Where the trial's speed comes from: the motion-capture source's track (speed_source "mocap", or
+  // "odometry" for mocap.backend ros2-odometry), or (operator) the distance the operator measures between
+  // floor marks made when the agent says so, at the settle time and at the end of the gait. operator needs
+  // operator mode (not --auto).
+  bool operator_speed = false;  // JSON: "speed_source": "track" | "operator"
 };
 
 // Where a trial's energy comes from. mechanical: the joints' integral of sum |tau * omega| (needs effort and

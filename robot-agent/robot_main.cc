@@ -163,7 +163,7 @@ int RunOnRobot(const RobotOptions& run, const robot::RobotConfig& config,
     robot::RobotBody robot_body(config, &motors, mocap.get(), battery.get(), imu.get());
     robot::FdLineSource stdin_lines(STDIN_FILENO);
     robot::OperatorConsole console(&stdin_lines, &std::cerr);
-    robot::OperatorBody operator_body(&robot_body, &console, &program::StopRequested());
+    robot::OperatorBody operator_body(&robot_body, &console, &program::StopRequested(), config.trace.operator_speed);
     agent::Body* body = run.auto_mode ? static_cast<agent::Body*>(&robot_body) : &operator_body;
     return RunAgent(run, body, participant);
   } catch (const wire::DdsError& error) {
@@ -193,6 +193,11 @@ int Run(RobotOptions run, const program::ProgramOptions& program) {
     return 0;
   }
   if (run.check) return RunOnRobot(run, *config, std::move(recording).value(), program);
+  if (run.auto_mode && config->trace.operator_speed) {
+    std::cerr << "gaitopt-robot: the robot config's trace.speed_source is operator, which needs an operator to "
+                 "measure each trial's distance: run without --auto\n";
+    return 2;
+  }
   run.agent.leg_speed_limit = robot::LegSpeedLimitOf(*config);
   if (Status status = CompleteAgentOptions(program, &run); !status.ok()) {
     std::cerr << "gaitopt-robot: " << status.message() << "\n";

@@ -227,7 +227,7 @@ std::string Trials(const json& answer, bool csv) {
     // Columns added later go at the end, so scripts that read the older ones by position keep working.
     header.insert(header.end(), {"issued_unix_ms", "finished_unix_ms", "reason", "deadline_unix_ms", "retry_of",
                                  "timing_jitter_s", "source", "energy_source", "late_feedback_fraction",
-                                 "height_source"});
+                                 "height_source", "speed_source", "operator_distance_m"});
   } else {
     header.insert(header.end(), {"finished", "reason"});
   }
@@ -256,6 +256,9 @@ std::string Trials(const json& answer, bool csv) {
       row.push_back(Number(trial.value("late_feedback_fraction", json(nullptr)), format));
       const json height_source = trial.value("height_source", json(nullptr));
       row.push_back(height_source.is_string() ? height_source.get<std::string>() : "");
+      const json speed_source = trial.value("speed_source", json(nullptr));
+      row.push_back(speed_source.is_string() ? speed_source.get<std::string>() : "");
+      row.push_back(Number(trial.value("operator_distance_m", json(nullptr)), format));
     }
     rows.push_back(row);
   }

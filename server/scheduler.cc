@@ -695,6 +695,17 @@ Status Scheduler::ValidateTrace(const TrialResult& result, const StudyConfig& co
     return Status::InvalidArgument("the trial's height source is " + height_source + ", the study's cost.height_source is " +
                                    config.cost.height_source);
   const bool imu = height_source == "imu";
+  const std::string& speed_source = result.outcome.speed_source;
+  if (!IsSpeedSource(speed_source))
+    return Status::InvalidArgument("speed_source '" + speed_source.substr(0, 64) + "' is not mocap, odometry or operator");
+  const std::optional<double>& distance = result.outcome.operator_distance_m;
+  constexpr double kMaxOperatorDistanceM = 1000.0;
+  if (speed_source == "operator" && !distance)
+    return Status::InvalidArgument("speed_source is operator, but the result carries no operator distance");
+  if (speed_source != "operator" && distance)
+    return Status::InvalidArgument("a trial whose speed source is " + speed_source + " carries an operator distance");
+  if (distance && !(*distance >= 0.0 && *distance <= kMaxOperatorDistanceM))
+    return Status::InvalidArgument("operator distance " + FormatNumber(*distance) + " m is outside [0, 1000] m");
   const auto expected = static_cast<std::size_t>(std::llround(config.trial.duration_s * rate));
   if (trace.t_s.size() != expected)
     return Status::InvalidArgument("trace has " + std::to_string(trace.t_s.size()) + " samples, expected " +
@@ -787,6 +798,8 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   const bool from_imu = config.cost.height_source == "imu";
   Result<GaitMetrics> scored = from_imu ? ScoreImuTrial(result.outcome.trace, result.outcome.imu, frequency_hz, config.cost)
                                         : ScoreTrace(result.outcome.trace, frequency_hz, config.cost);
+  if (scored.ok() && result.outcome.operator_distance_m)
+    scored = WithOperatorSpeed(*scored, *result.outcome.operator_distance_m, config.trial.duration_s, config.cost);
   if (!scored.ok()) return Reject(result, trial.study_id, "cannot score the trace: " + scored.message(), now_unix_ms);
   // Finite samples can still overflow the spectrum or the speed (values near the largest double): such a
   // cost would poison the model, so the trial is refused rather than stored.
@@ -807,6 +820,8 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   metrics.energy_source = result.outcome.energy_source;
   metrics.late_feedback_fraction = result.outcome.late_feedback_fraction;
   metrics.height_source = config.cost.height_source;
+  metrics.speed_source = result.outcome.speed_source;
+  metrics.operator_distance_m = result.outcome.operator_distance_m;
   if (metrics.late_feedback_fraction && *metrics.late_feedback_fraction > config.trial.max_late_feedback_fraction) {
     char note[200];
     std::snprintf(note, sizeof note,

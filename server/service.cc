@@ -298,6 +298,7 @@ wire::TrialAssignmentMsg Service::Assignment(const wire::WorkRequestMsg& request
     assignment.sample_rate_hz = config.trial.sample_rate_hz;
     assignment.parameter_names = config.ParameterNames();
     assignment.parameter_values = trial.parameters;
+    assignment.settle_s = config.cost.settle_s;
   }
   return assignment;
 }

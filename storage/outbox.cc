@@ -41,6 +41,8 @@ Result<OutboxEntry> ReadEntry(const Statement& r) {
   entry.outcome.late_feedback_fraction = r.OptionalDouble(17);
   entry.outcome.height_source = r.Text(18);
   entry.outcome.imu = ImuTrace{r.Double(19), r.Doubles(20), r.Doubles(21)};
+  entry.outcome.speed_source = r.Text(22);
+  entry.outcome.operator_distance_m = r.OptionalDouble(23);
   return entry;
 }
 
@@ -69,21 +71,21 @@ Status Outbox::Put(const OutboxEntry& entry) {
   return db_->Run(
       "INSERT OR IGNORE INTO outbox (trial_id, agent_id, study, lease_token, outcome, reason, sample_rate_hz, t_s, "
       "z_m, x_m, y_m, energy_j, mass_kg, timing_jitter_s, created_unix_ms, energy_source, late_feedback_fraction, "
-      "height_source, imu_rate_hz, imu_t_s, imu_accel_z) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+      "height_source, imu_rate_hz, imu_t_s, imu_accel_z, speed_source, operator_distance_m) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
       entry.trial_id, entry.agent_id, entry.study, entry.lease_token, OutcomeKindName(entry.outcome.kind),
       entry.outcome.reason, trace.sample_rate_hz, BlobView{t.data(), t.size()}, BlobView{z.data(), z.size()},
       BlobView{x.data(), x.size()}, BlobView{y.data(), y.size()}, entry.outcome.energy_j, entry.outcome.mass_kg,
       entry.timing_jitter_s, entry.created_unix_ms, entry.outcome.energy_source, entry.outcome.late_feedback_fraction,
       entry.outcome.height_source, imu.sample_rate_hz, BlobView{imu_t.data(), imu_t.size()},
-      BlobView{imu_a.data(), imu_a.size()});
+      BlobView{imu_a.data(), imu_a.size()}, entry.outcome.speed_source, entry.outcome.operator_distance_m);
 }
 
 Result<std::vector<OutboxEntry>> Outbox::Pending() {
   Result<Statement*> query = db_->Bound(
       "SELECT trial_id, agent_id, study, lease_token, outcome, reason, sample_rate_hz, t_s, z_m, x_m, y_m, "
       "energy_j, mass_kg, timing_jitter_s, created_unix_ms, sent_count, energy_source, late_feedback_fraction, "
-      "height_source, imu_rate_hz, imu_t_s, imu_accel_z FROM outbox WHERE acked_unix_ms IS NULL "
+      "height_source, imu_rate_hz, imu_t_s, imu_accel_z, speed_source, operator_distance_m FROM outbox WHERE acked_unix_ms IS NULL "
       "ORDER BY created_unix_ms, trial_id");
   if (!query.ok()) return query.status();
   return detail::QueryAll(*query, ReadEntry);

@@ -24,7 +24,7 @@ class Database;
 class Transaction;
 }
 
-inline constexpr int kSchemaVersion = 11;
+inline constexpr int kSchemaVersion = 12;
 
 enum class TrialState { kIssued, kCompleted, kFailed, kAbandoned };
 const char* TrialStateName(TrialState state);  // "issued", "completed", "failed", "abandoned"
@@ -77,6 +77,8 @@ struct TrialMetrics {
   std::optional<double> late_feedback_fraction;  // v10: NULL when not measured
   std::string note;  // stored as the completed trial's reason: "" or why its data is suspect
   std::string height_source = "mocap";  // v11: kHeightSources; "imu": the trace has no heights
+  std::string speed_source = "mocap";   // v12: kSpeedSources
+  std::optional<double> operator_distance_m;  // v12: speed_source "operator": the distance between the marks
 };
 
 struct TrialRow {

@@ -152,10 +152,12 @@ Result<bool> ServerStore::CompleteTrial(std::int64_t trial_id, const TrialMetric
   if (Status ran = db_->Run(
           "UPDATE trials SET state = 'completed', finished_unix_ms = ?, tell_step = ?, cost = ?, speed_mps = ?, "
           "harmonic_score = ?, reward = ?, distance_m = ?, energy_j = ?, specific_resistance = ?, timing_jitter_s = ?, "
-          "energy_source = ?, late_feedback_fraction = ?, height_source = ?, reason = ? WHERE id = ? AND state = 'issued'",
+          "energy_source = ?, late_feedback_fraction = ?, height_source = ?, speed_source = ?, operator_distance_m = ?, "
+          "reason = ? WHERE id = ? AND state = 'issued'",
           now_unix_ms, step, metrics.cost, metrics.speed_mps, metrics.harmonic_score, metrics.reward,
           metrics.distance_m, metrics.energy_j, metrics.specific_resistance, metrics.timing_jitter_s,
-          metrics.energy_source, metrics.late_feedback_fraction, metrics.height_source, metrics.note, trial_id);
+          metrics.energy_source, metrics.late_feedback_fraction, metrics.height_source, metrics.speed_source,
+          metrics.operator_distance_m, metrics.note, trial_id);
       !ran.ok())
     return ran;
 

@@ -94,6 +94,8 @@ Result<TrialRow> ReadTrial(const Statement& row) {
     metrics.energy_source = row.Text(24);
     metrics.late_feedback_fraction = row.OptionalDouble(25);
     metrics.height_source = row.Text(26);
+    metrics.speed_source = row.Text(27);
+    metrics.operator_distance_m = row.OptionalDouble(28);
     metrics.note = trial.reason;
     trial.metrics = metrics;
   }

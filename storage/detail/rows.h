@@ -15,7 +15,7 @@ inline constexpr const char* kTrialColumns =
     "id, study_id, seq, parameters_json, state, agent_id, request_seq, lease_token, deadline_unix_ms, "
     "issued_unix_ms, finished_unix_ms, retry_of, ask_step, tell_step, reason, cost, speed_mps, harmonic_score, "
     "reward, distance_m, energy_j, specific_resistance, timing_jitter_s, source, energy_source, "
-    "late_feedback_fraction, height_source";
+    "late_feedback_fraction, height_source, speed_source, operator_distance_m";
 
 inline constexpr const char* kStudyColumns =
     "id, name, config_json, algorithm, state, seed, budget, created_unix_ms, completed_unix_ms, stopped, archived, "

@@ -205,6 +205,12 @@ CREATE TABLE imu_traces (
   accel_z_mps2   BLOB NOT NULL
 );
 )sql",
+    // v12: where a trial's speed came from, and the distance an operator measured for it.
+    R"sql(
+ALTER TABLE trials ADD COLUMN speed_source TEXT NOT NULL DEFAULT 'mocap'
+  CHECK (speed_source IN ('mocap', 'odometry', 'operator'));
+ALTER TABLE trials ADD COLUMN operator_distance_m REAL;
+)sql",
 };
 
 inline constexpr const char* kOutboxMigrations[] = {
@@ -242,6 +248,11 @@ ALTER TABLE outbox ADD COLUMN height_source TEXT NOT NULL DEFAULT 'mocap';
 ALTER TABLE outbox ADD COLUMN imu_rate_hz REAL NOT NULL DEFAULT 0;
 ALTER TABLE outbox ADD COLUMN imu_t_s BLOB NOT NULL DEFAULT x'';
 ALTER TABLE outbox ADD COLUMN imu_accel_z BLOB NOT NULL DEFAULT x'';
+)sql",
+    // v4: the outcome's speed source and the operator's distance.
+    R"sql(
+ALTER TABLE outbox ADD COLUMN speed_source TEXT NOT NULL DEFAULT 'mocap';
+ALTER TABLE outbox ADD COLUMN operator_distance_m REAL;
 )sql",
 };
 

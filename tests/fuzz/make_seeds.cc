@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <string>
 
@@ -75,6 +76,17 @@ void TrialResultSeeds(const fs::path& dir) {
   TrialResult imu_nan = imu;
   imu_nan.outcome.imu.accel_z_mps2[123] = std::nan("");
   Write(dir, "imu-nan", wire::EncodeSample(imu_nan));
+  // Finite accelerations near the largest double overflow the spectrum (found by this target).
+  TrialResult imu_overflow = imu;
+  for (std::size_t k = 0; k < imu_overflow.outcome.imu.accel_z_mps2.size(); k += 2) imu_overflow.outcome.imu.accel_z_mps2[k] = 1e308;
+  Write(dir, "imu-overflow", wire::EncodeSample(imu_overflow));
+  // The speed an operator measured on the floor, and one that is not a distance.
+  TrialResult floor = good;
+  floor.outcome.speed_source = "operator";
+  floor.outcome.operator_distance_m = 1.5;
+  Write(dir, "operator", wire::EncodeSample(floor));
+  floor.outcome.operator_distance_m = -std::numeric_limits<double>::infinity();
+  Write(dir, "operator-infinite", wire::EncodeSample(floor));
   TrialResult failed;
   failed.outcome.kind = OutcomeKind::kFailed;
   failed.outcome.reason = "motor fault";

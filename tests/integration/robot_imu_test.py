@@ -4,7 +4,10 @@ emulated QRHex's on-board IMU (sensor_msgs/Imu, consumer-grade noise) and its ow
 a study whose cost.height_source is imu. Each stored trial says so, holds no heights, and holds the IMU's
 world-vertical acceleration at 500 Hz on the trial's clock: filtered with a triangle of half-width h it
 is the second difference (z(t+h) - 2 z(t) + z(t-h)) / h^2 of the emulator's noise-free record of the
-body height, which checks the rotation, the gravity removal and the time base at once."""
+body height, which checks the rotation, the gravity removal and the time base at once. Each trial's speed
+source is odometry. Then the same robot in operator mode with trace.speed_source operator: the agent says
+when to mark the floor, the operator accepts the trial and types the distance between the marks, and the
+trial's speed is that distance over duration - settle_s, stored with speed source operator."""
 
 import bisect
 import math
@@ -12,6 +15,8 @@ import os
 import re
 import signal
 import struct
+import subprocess
+import time
 
 from emulator_record import load_record, robot_study, write_robot_config
 from harness import run
@@ -85,7 +90,65 @@ def main(cluster):
         assert rms(errors) < 0.1 * rms(truths), f"trial {trial_id}: the stored acceleration is not the body's"
     listed = cluster.cli_json("trials", "imu-robot")
     assert all(t["height_source"] == "imu" for t in listed["trials"] if t["state"] == "completed"), listed
+    speed_sources = cluster.query("SELECT DISTINCT t.speed_source FROM trials t JOIN studies s ON s.id = t.study_id "
+                                  "WHERE s.name = 'imu-robot' AND t.state = 'completed'")
+    assert speed_sources == [("odometry",)], speed_sources
+
+    run_operator_trial(cluster, emulator_args=["--seed", "8", "--mocap-message", "odometry", "--pose-topic", "odom",
+                                               "--imu-topic", "imu/data", "--imu-rate-hz", str(IMU_RATE_HZ)])
     assert cluster.query("PRAGMA integrity_check")[0][0] == "ok"
+
+
+PROMPTS = [("[Enter] run, s skip, q quit: ", "\n"), ("[Enter] accept, r <reason> reject: ", "\n"),
+           ("distance between the start and end marks, m: ", "1.5\n")]
+
+
+def run_operator_trial(cluster, emulator_args):
+    """One trial in operator mode whose speed the operator measures on the floor."""
+    study = robot_study("imu-floor", 1, DURATION_S)
+    study["cost"]["height_source"] = "imu"
+    cluster.create_study(study)
+    emulator = cluster._spawn("emulator-floor", [cluster.binary("sim-agent/gaitopt-sim"), "emulate", *emulator_args])
+    config = write_robot_config(cluster, "robot-floor.json", {"backend": "ros2-odometry", "topic": "odom"},
+                                change=lambda c: (c.update({"imu": {"backend": "ros2-imu", "topic": "imu/data",
+                                                                    "rate_hz": IMU_RATE_HZ}}),
+                                                  c["trace"].update({"speed_source": "operator"})))
+    argv = [cluster.binary("robot-agent/gaitopt-robot"), "--study", "imu-floor", "--config", config, "--agent-id",
+            "robot-floor", "--outbox", cluster.outbox_path("robot-floor")]
+    # --auto is refused: nobody would measure the distance.
+    refused = subprocess.run(argv + ["--auto"], capture_output=True, text=True, env=cluster.env, timeout=30)
+    assert refused.returncode == 2 and "trace.speed_source is operator" in refused.stderr, refused.stderr
+    log_path = os.path.join(cluster.dir, "robot-floor.log")
+    with open(log_path, "ab") as log:
+        robot = subprocess.Popen(argv, env=cluster.env, stdin=subprocess.PIPE, stdout=log, stderr=subprocess.STDOUT,
+                                 cwd=cluster.dir)
+    robot.label = "robot-floor"
+    cluster.processes.append(robot)
+    # The operator answers each prompt as it appears.
+    answered = {prompt: 0 for prompt, _ in PROMPTS}
+    deadline = time.time() + 120
+    while robot.poll() is None and time.time() < deadline:
+        text = open(log_path, errors="replace").read()
+        for prompt, answer in PROMPTS:
+            if text.count(prompt) > answered[prompt]:
+                answered[prompt] += 1
+                robot.stdin.write(answer.encode())
+                robot.stdin.flush()
+        if cluster.study_progress("imu-floor")["completed"] == 1:
+            break
+        time.sleep(0.1)
+    assert cluster.study_progress("imu-floor")["completed"] == 1, f"no completed operator trial: {log_path}"
+    robot.stdin.close()
+    assert robot.wait(timeout=30) == 0, "gaitopt-robot did not exit cleanly when the study completed"
+    cluster.kill(emulator, signal.SIGTERM)
+    log = cluster.log("robot-floor")
+    assert log.count("MARK the floor under the body centre now") >= 2, log[-3000:]
+    (source, distance, speed, settle_s), = cluster.query(
+        "SELECT t.speed_source, t.operator_distance_m, t.speed_mps, json_extract(s.config_json, '$.trial.settle_s') "
+        "FROM trials t JOIN studies s ON s.id = t.study_id WHERE s.name = 'imu-floor' AND t.state = 'completed'")
+    print(f"operator trial: speed source {source}, distance {distance} m, speed {speed:.4f} m/s")
+    assert source == "operator" and distance == 1.5, (source, distance)
+    assert abs(speed - 1.5 / (DURATION_S - settle_s)) < 1e-12, (speed, settle_s)
 
 
 if __name__ == "__main__":

@@ -95,6 +95,55 @@ TEST(OperatorConsole, AcceptsOrRejectsWithAReason) {
   EXPECT_EQ(asked.reason, "battery came loose");
 }
 
+TEST(OperatorConsole, AsksForTheDistanceBetweenTheMarksUntilItIsOne) {
+  TypedInput input("two metres\n-1\n1e9\n 2.35 \n");
+  FdLineSource lines(input.fd());
+  std::ostringstream out;
+  OperatorConsole console(&lines, &out);
+  std::atomic<bool> stop{false};
+  EXPECT_EQ(console.AskDistance(stop), 2.35);
+  EXPECT_NE(out.str().find("not a distance in metres in [0, 1000]: \"two metres\""), std::string::npos) << out.str();
+  EXPECT_NE(out.str().find("\"-1\""), std::string::npos);
+  EXPECT_NE(out.str().find("\"1e9\""), std::string::npos);
+  EXPECT_FALSE(console.AskDistance(stop).has_value()) << "end of input";
+}
+
+TEST(OperatorBody, AnAcceptedTrialCarriesTheOperatorsDistanceAsItsSpeedSource) {
+  sim::SimBody simulator(sim::ModelParams{}, 0.0);
+  std::atomic<bool> stop{false}, quit{false};
+  std::ostringstream out;
+  TrialRequest request = Request();
+  request.duration_s = 1.0;
+  {
+    TypedInput input("\n\n1.75\n");
+    FdLineSource lines(input.fd());
+    OperatorConsole console(&lines, &out);
+    OperatorBody body(&simulator, &console, &quit, /*ask_distance=*/true);
+    const TrialOutcome outcome = body.RunTrial(request, stop);
+    EXPECT_EQ(outcome.kind, OutcomeKind::kCompleted);
+    EXPECT_EQ(outcome.speed_source, "operator");
+    EXPECT_EQ(outcome.operator_distance_m, 1.75);
+  }
+  {
+    TypedInput input("\n\n");  // accepted, then nothing typed: the trial runs again
+    FdLineSource lines(input.fd());
+    OperatorConsole console(&lines, &out);
+    OperatorBody body(&simulator, &console, &quit, true);
+    const TrialOutcome outcome = body.RunTrial(request, stop);
+    EXPECT_EQ(outcome.kind, OutcomeKind::kAborted);
+    EXPECT_EQ(outcome.reason, "no distance between the marks was entered");
+  }
+  {
+    TypedInput input("\nr slipped\n");  // rejected: no distance is asked for
+    FdLineSource lines(input.fd());
+    OperatorConsole console(&lines, &out);
+    OperatorBody body(&simulator, &console, &quit, true);
+    const TrialOutcome outcome = body.RunTrial(request, stop);
+    EXPECT_EQ(outcome.kind, OutcomeKind::kFailed);
+    EXPECT_FALSE(outcome.operator_distance_m.has_value());
+  }
+}
+
 TEST(OperatorBody, SkipDoesNotRunQuitStopsRejectFailsWithTheReason) {
   sim::SimBody simulator(sim::ModelParams{}, 0.0);
   std::atomic<bool> stop{false};

@@ -84,6 +84,10 @@ TEST(RobotConfig, EnergyIsMechanicalUnlessABatteryTopicIsConfigured) {
   EXPECT_NE(ErrorOf(With(R"("energy": {"backend": "ros2-battery", "topic": ""})")).find("energy.topic must not be empty"),
             std::string::npos);
   EXPECT_NE(ErrorOf(With(R"("energy": {"topik": "x"})")).find("unknown field energy.topik"), std::string::npos);
+  EXPECT_FALSE(ParseRobotConfig(kMinimal)->trace.operator_speed);
+  EXPECT_TRUE(ParseRobotConfig(With(R"("trace": {"speed_source": "operator"})"))->trace.operator_speed);
+  EXPECT_NE(ErrorOf(With(R"("trace": {"speed_source": "tape"})")).find("trace.speed_source must be \"track\" or \"operator\""),
+            std::string::npos);
   // The IMU: none by default; ros2-imu reads sensor_msgs/Imu at the rate the server accepts.
   EXPECT_EQ(ParseRobotConfig(kMinimal)->imu.backend, ImuBackend::kNone);
   Result<RobotConfig> with_imu =

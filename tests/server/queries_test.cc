@@ -64,7 +64,8 @@ const std::vector<std::string> kTrialKeys = {"id",          "seq",          "sta
                                              "parameters",  "issued_unix_ms", "finished_unix_ms", "retry_of",
                                              "reason",      "cost",         "speed_mps",       "harmonic_score",
                                              "reward",      "distance_m",   "energy_j",        "specific_resistance",
-                                             "timing_jitter_s", "energy_source", "late_feedback_fraction", "height_source"};
+                                             "timing_jitter_s", "energy_source", "late_feedback_fraction", "height_source",
+                                             "speed_source", "operator_distance_m"};
 
 ::testing::AssertionResult HasKeys(const json& object, const std::vector<std::string>& keys) {
   if (!object.is_object()) return ::testing::AssertionFailure() << "not an object: " << object.dump();

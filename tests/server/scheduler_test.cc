@@ -679,6 +679,59 @@ TEST_F(SchedulerTest, AStudyRefusesATrialWhoseHeightSourceIsNotItsOwn) {
   ExpectRejected(on_mocap, stray, "a motion-capture trial carries IMU samples");
 }
 
+// --- Speed sources: the track of motion capture or odometry, or an operator's measured distance -------
+
+TEST_F(SchedulerTest, AnOperatorsDistanceIsTheSpeedOverTheScoredTimeAndIsStoredWithItsSource) {
+  MustCreate(RandomStudyJson("floor", 5));
+  const StudyConfig& config = *scheduler_->FindConfig("floor");
+  const TrialRow trial = MustRun("robot-1", "floor", 1);
+  TrialResult result = Completed(trial, "floor");
+  const Result<GaitMetrics> tracked = ScoreTrace(result.outcome.trace, config.GaitAt(trial.parameters).frequency_hz, config.cost);
+  ASSERT_TRUE(tracked.ok());
+  result.outcome.speed_source = "operator";
+  result.outcome.operator_distance_m = 2.4;
+  const ResultDecision decision = scheduler_->SubmitResult(result, kStart_ms + 11'000);
+  ASSERT_TRUE(decision.accepted) << decision.reason;
+  const TrialRow stored = Stored(trial.id);
+  ASSERT_TRUE(stored.metrics.has_value());
+  const double speed = 2.4 / (config.trial.duration_s - config.cost.settle_s);
+  EXPECT_EQ(stored.metrics->speed_source, "operator");
+  EXPECT_EQ(stored.metrics->operator_distance_m, 2.4);
+  EXPECT_DOUBLE_EQ(stored.metrics->speed_mps, speed);
+  EXPECT_DOUBLE_EQ(stored.metrics->harmonic_score, tracked->harmonic_score);  // S is the trace's
+  EXPECT_DOUBLE_EQ(stored.metrics->cost, -((1.0 - config.cost.alpha) * speed + config.cost.alpha * tracked->harmonic_score));
+  ASSERT_TRUE(decision.cost.has_value());
+  EXPECT_DOUBLE_EQ(*decision.cost, stored.metrics->cost);
+
+  // Odometry: the track's speed, recorded as such.
+  const TrialRow second = MustRun("robot-1", "floor", 2);
+  TrialResult odometry = Completed(second, "floor");
+  odometry.outcome.speed_source = "odometry";
+  ASSERT_TRUE(scheduler_->SubmitResult(odometry, kStart_ms + 12'000).accepted);
+  EXPECT_EQ(Stored(second.id).metrics->speed_source, "odometry");
+  EXPECT_FALSE(Stored(second.id).metrics->operator_distance_m.has_value());
+}
+
+TEST_F(SchedulerTest, SpeedSourcesAndOperatorDistancesThatDoNotFitAreRefusedByName) {
+  MustCreate(RandomStudyJson("floor", 5));
+  const TrialRow trial = MustRun("robot-1", "floor", 1);
+  TrialResult unknown = Completed(trial, "floor");
+  unknown.outcome.speed_source = "pedometer";
+  ExpectRejected(trial, unknown, "speed_source 'pedometer' is not mocap, odometry or operator");
+  TrialResult missing = Completed(trial, "floor");
+  missing.outcome.speed_source = "operator";
+  ExpectRejected(trial, missing, "speed_source is operator, but the result carries no operator distance");
+  TrialResult stray = Completed(trial, "floor");
+  stray.outcome.operator_distance_m = 1.0;
+  ExpectRejected(trial, stray, "a trial whose speed source is mocap carries an operator distance");
+  for (double bad : {-0.5, 1e6, std::numeric_limits<double>::quiet_NaN()}) {
+    TrialResult out_of_range = Completed(trial, "floor");
+    out_of_range.outcome.speed_source = "operator";
+    out_of_range.outcome.operator_distance_m = bad;
+    ExpectRejected(trial, out_of_range, "is outside [0, 1000] m");
+  }
+}
+
 // Finite samples near the largest double overflow the spectrum: the cost would not be finite, and the
 // trial is refused instead of stored (the trial_result fuzz target found the IMU case).
 TEST_F(SchedulerTest, ATraceWhoseValuesOverflowTheCostIsRefused) {

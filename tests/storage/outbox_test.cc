@@ -75,7 +75,7 @@ TEST_F(OutboxTest, ResultSurvivesReopeningUntilAcknowledged) {
   EXPECT_EQ(*(*reopened)->CountAcked(true), 1);
 }
 
-TEST_F(OutboxTest, AnImuTrialKeepsItsSourceAndAcceleration) {
+TEST_F(OutboxTest, AnImuTrialKeepsItsSourcesAccelerationAndOperatorDistance) {
   {
     Result<std::unique_ptr<Outbox>> outbox = Outbox::Open(path_);
     ASSERT_TRUE(outbox.ok()) << outbox.message();
@@ -83,6 +83,8 @@ TEST_F(OutboxTest, AnImuTrialKeepsItsSourceAndAcceleration) {
     entry.outcome.trace.z_m.clear();
     entry.outcome.height_source = "imu";
     entry.outcome.imu = ImuTrace{500.0, {0.0, 0.002, 0.004}, {0.5, -0.25, 0.125}};
+    entry.outcome.speed_source = "operator";
+    entry.outcome.operator_distance_m = 4.5;
     ASSERT_TRUE((*outbox)->Put(entry).ok());
     ASSERT_TRUE((*outbox)->Put(Entry(10)).ok());
   }
@@ -96,8 +98,12 @@ TEST_F(OutboxTest, AnImuTrialKeepsItsSourceAndAcceleration) {
   EXPECT_EQ(imu.imu.sample_rate_hz, 500.0);
   EXPECT_EQ(imu.imu.t_s, (std::vector<double>{0.0, 0.002, 0.004}));
   EXPECT_EQ(imu.imu.accel_z_mps2, (std::vector<double>{0.5, -0.25, 0.125}));
+  EXPECT_EQ(imu.speed_source, "operator");
+  EXPECT_EQ(imu.operator_distance_m, 4.5);
   const TrialOutcome& mocap = (*pending)[1].outcome;
   EXPECT_EQ(mocap.height_source, "mocap");
+  EXPECT_EQ(mocap.speed_source, "mocap");
+  EXPECT_FALSE(mocap.operator_distance_m.has_value());
   EXPECT_TRUE(mocap.imu.t_s.empty());
 }
 

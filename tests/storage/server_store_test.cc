@@ -133,7 +133,7 @@ TEST_P(ServerStoreTest, CompletingTheLastTrialOfTheBudgetCompletesTheStudy) {
   const StudyRow study = MakeStudy("bound", 2);
   const TrialRow first = Issue(study.id, "sim-a", 1);
   const TrialRow second = Issue(study.id, "sim-b", 1);
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap"};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap", "mocap", std::nullopt};
   Result<bool> done = store_->CompleteTrial(first.id, metrics, MakeTrace(), 2000);
   ASSERT_TRUE(done.ok()) << done.message();
   EXPECT_FALSE(*done);
@@ -160,7 +160,7 @@ TEST_P(ServerStoreTest, TrialCountsFollowEveryStateChangeOfTheStudysTrials) {
   Issue(other.id, "sim-d", 1);
   EXPECT_EQ(counts(study.id), std::pair(3, 0));
   EXPECT_EQ(counts(other.id), std::pair(1, 0));
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap"};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap", "mocap", std::nullopt};
   ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
   EXPECT_EQ(counts(study.id), std::pair(2, 1));
   ASSERT_TRUE(store_->EndTrial(b.id, TrialState::kFailed, "fell over", 2100).ok());
@@ -177,7 +177,7 @@ TEST_P(ServerStoreTest, TrialCountsFollowEveryStateChangeOfTheStudysTrials) {
 TEST_P(ServerStoreTest, CompletedTrialStoresTraceAndMetricsAndCannotCompleteTwice) {
   const StudyRow study = MakeStudy("bound", 5);
   const TrialRow trial = Issue(study.id, "sim-a", 1);
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.001, "joint-mechanical", 0.25, "timing degraded: test", "mocap"};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.001, "joint-mechanical", 0.25, "timing degraded: test", "mocap", "mocap", std::nullopt};
   const Trace trace = MakeTrace();
   ASSERT_TRUE(store_->CompleteTrial(trial.id, metrics, trace, 2000).ok());
   Result<bool> again = store_->CompleteTrial(trial.id, metrics, trace, 2100);
@@ -218,7 +218,7 @@ TEST_P(ServerStoreTest, AskAndTellStepsOrderTheHistory) {
   const StudyRow study = MakeStudy("bound", 5);
   const TrialRow a = Issue(study.id, "sim-a", 1);
   const TrialRow b = Issue(study.id, "sim-b", 1);
-  TrialMetrics metrics{-1.0, 0.1, 2.0, 1.0, 1.0, std::nullopt, std::nullopt, 0.0, "", std::nullopt, "", "mocap"};
+  TrialMetrics metrics{-1.0, 0.1, 2.0, 1.0, 1.0, std::nullopt, std::nullopt, 0.0, "", std::nullopt, "", "mocap", "mocap", std::nullopt};
   ASSERT_TRUE(store_->CompleteTrial(b.id, metrics, MakeTrace(), 2000).ok());
   ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2100).ok());
   Result<std::vector<TrialRow>> trials = store_->TrialsOfStudy(study.id);
@@ -306,6 +306,9 @@ TEST_P(ServerStoreFileTest, NewerSchemaIsRefusedByName) {
   store_ = Open();
 }
 
+// What a downgrade below v12 drops: the speed source columns.
+#define DROP_V12_COLUMNS "ALTER TABLE trials DROP COLUMN speed_source; ALTER TABLE trials DROP COLUMN operator_distance_m; "
+
 TEST_P(ServerStoreFileTest, VersionOneDatabaseIsMigratedKeepingItsData) {
   store_.reset();
   std::filesystem::remove(path_);
@@ -335,7 +338,7 @@ TEST_P(ServerStoreFileTest, VersionSixDatabaseGetsItsTrialCountsOnMigration) {
   const TrialRow a = Issue(study.id, "sim-a", 1);
   Issue(study.id, "sim-b", 1);
   Issue(study.id, "sim-c", 1);
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap"};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap", "mocap", std::nullopt};
   ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
   store_.reset();
   sqlite3* db = nullptr;
@@ -348,7 +351,7 @@ TEST_P(ServerStoreFileTest, VersionSixDatabaseGetsItsTrialCountsOnMigration) {
                          "ALTER TABLE studies DROP COLUMN completed_trials; ALTER TABLE model_updates DROP COLUMN plan; "
                          "ALTER TABLE trials DROP COLUMN energy_source; "
                          "ALTER TABLE trials DROP COLUMN late_feedback_fraction; "
-                         "ALTER TABLE trials DROP COLUMN height_source; DROP TABLE imu_traces; PRAGMA user_version=6",
+                         "ALTER TABLE trials DROP COLUMN height_source; DROP TABLE imu_traces; " DROP_V12_COLUMNS "PRAGMA user_version=6",
                          nullptr, nullptr, nullptr),
             SQLITE_OK)
       << sqlite3_errmsg(db);
@@ -366,9 +369,9 @@ TEST_P(ServerStoreFileTest, VersionSixDatabaseGetsItsTrialCountsOnMigration) {
 TEST_P(ServerStoreFileTest, VersionTenTrialsAreMotionCaptureTrialsAfterMigration) {
   const StudyRow study = MakeStudy("old", 10);
   const TrialRow a = Issue(study.id, "sim-a", 1);
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap"};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap", "mocap", std::nullopt};
   ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
-  DowngradeAndReopen("ALTER TABLE trials DROP COLUMN height_source; DROP TABLE imu_traces; PRAGMA user_version=10");
+  DowngradeAndReopen("ALTER TABLE trials DROP COLUMN height_source; DROP TABLE imu_traces; " DROP_V12_COLUMNS "PRAGMA user_version=10");
   Result<std::optional<TrialRow>> old = store_->FindTrial(a.id);
   ASSERT_TRUE(old.ok() && old->has_value() && (*old)->metrics.has_value());
   EXPECT_EQ((*old)->metrics->height_source, "mocap");
@@ -393,6 +396,35 @@ TEST_P(ServerStoreFileTest, VersionTenTrialsAreMotionCaptureTrialsAfterMigration
   metrics.height_source = "sonar";
   const TrialRow c = Issue(study.id, "sim-c", 1);
   EXPECT_FALSE(store_->CompleteTrial(c.id, metrics, MakeTrace(), 4000).ok());
+}
+
+// v12: trials stored before speed sources took their speed from motion capture; an operator's distance is kept.
+TEST_P(ServerStoreFileTest, VersionElevenTrialsAreMotionCaptureSpeedsAfterMigration) {
+  const StudyRow study = MakeStudy("old", 10);
+  const TrialRow a = Issue(study.id, "sim-a", 1);
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap", "mocap", std::nullopt};
+  ASSERT_TRUE(store_->CompleteTrial(a.id, metrics, MakeTrace(), 2000).ok());
+  DowngradeAndReopen(DROP_V12_COLUMNS "PRAGMA user_version=11");
+  Result<std::optional<TrialRow>> old = store_->FindTrial(a.id);
+  ASSERT_TRUE(old.ok() && old->has_value() && (*old)->metrics.has_value());
+  EXPECT_EQ((*old)->metrics->speed_source, "mocap");
+  EXPECT_FALSE((*old)->metrics->operator_distance_m.has_value());
+
+  const TrialRow b = Issue(study.id, "sim-b", 1);
+  metrics.speed_source = "operator";
+  metrics.operator_distance_m = 3.25;
+  ASSERT_TRUE(store_->CompleteTrial(b.id, metrics, MakeTrace(), 3000).ok());
+  const TrialRow c = Issue(study.id, "sim-c", 1);
+  metrics.speed_source = "odometry";
+  metrics.operator_distance_m.reset();
+  ASSERT_TRUE(store_->CompleteTrial(c.id, metrics, MakeTrace(), 3100).ok());
+  EXPECT_EQ((*store_->FindTrial(b.id))->metrics->speed_source, "operator");
+  EXPECT_EQ((*store_->FindTrial(b.id))->metrics->operator_distance_m, 3.25);
+  EXPECT_EQ((*store_->FindTrial(c.id))->metrics->speed_source, "odometry");
+  // The schema refuses a source it does not know.
+  metrics.speed_source = "pedometer";
+  const TrialRow d = Issue(study.id, "sim-d", 1);
+  EXPECT_FALSE(store_->CompleteTrial(d.id, metrics, MakeTrace(), 4000).ok());
 }
 
 // v9: a ucl study stored before algorithm.exploration and algorithm.horizon existed ran the paper's index,
@@ -422,7 +454,7 @@ TEST_P(ServerStoreFileTest, VersionEightUclStudiesKeepThePapersIndexOnMigration)
   ASSERT_EQ(sqlite3_exec(db,
                          "ALTER TABLE trials DROP COLUMN energy_source; "
                          "ALTER TABLE trials DROP COLUMN late_feedback_fraction; "
-                         "ALTER TABLE trials DROP COLUMN height_source; DROP TABLE imu_traces; PRAGMA user_version=8",
+                         "ALTER TABLE trials DROP COLUMN height_source; DROP TABLE imu_traces; " DROP_V12_COLUMNS "PRAGMA user_version=8",
                          nullptr, nullptr, nullptr),
             SQLITE_OK)
       << sqlite3_errmsg(db);
@@ -456,7 +488,7 @@ TEST_P(ServerStoreFileTest, ABatchCommitsTogetherAndAFailureInsideItUndoesOnlyIt
     EXPECT_TRUE(trial.ok() && trial->has_value());
     return trial.ok() && trial->has_value() ? (*trial)->state : TrialState::kAbandoned;
   };
-  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap"};
+  TrialMetrics metrics{-12.5, 0.4, 25.0, 12.5, 3.0, 40.0, 0.3, 0.0, "", std::nullopt, "", "mocap", "mocap", std::nullopt};
   {
     ServerStore::Batch batch(store_.get());
     ASSERT_TRUE(batch.begun().ok()) << batch.begun().message();
