@@ -300,6 +300,27 @@ TEST(Reward, AlphaTradesSpeedAgainstHarmonicStructure) {
   EXPECT_EQ(mixed->cost, -mixed->reward);
 }
 
+TEST(OperatorSpeed, IsTheMeasuredDistanceOverTheTimeAfterSettlingAndKeepsS) {
+  const Trace trace = MakeTrace(100.0, 3000, HarmonicHeight(3.4, 0.002, 9), 0.4);
+  CostSettings settings;
+  settings.alpha = 0.25;
+  settings.settle_s = 2.0;
+  const Result<GaitMetrics> tracked = ScoreTrace(trace, 3.4, settings);
+  ASSERT_TRUE(tracked.ok());
+  const Result<GaitMetrics> measured = WithOperatorSpeed(*tracked, 8.4, 30.0, settings);
+  ASSERT_TRUE(measured.ok()) << measured.message();
+  EXPECT_DOUBLE_EQ(measured->speed_mps, 8.4 / 28.0);
+  EXPECT_EQ(measured->harmonic_score, tracked->harmonic_score);
+  EXPECT_DOUBLE_EQ(measured->reward, 0.75 * 0.3 + 0.25 * tracked->harmonic_score);
+  EXPECT_EQ(measured->cost, -measured->reward);
+  // The trace's own speed is the same quantity: 0.4 m/s over its settled part.
+  EXPECT_NEAR(tracked->speed_mps, 0.4, 1e-9);
+  EXPECT_NE(WithOperatorSpeed(*tracked, -1.0, 30.0, settings).message().find("operator's distance must be finite and >= 0"),
+            std::string::npos);
+  EXPECT_NE(WithOperatorSpeed(*tracked, 1.0, 2.0, settings).message().find("no time between settle_s 2 s"),
+            std::string::npos);
+}
+
 // --- Rejections -----------------------------------------------------------------------------------------
 
 Trace GoodTrace() { return MakeTrace(100.0, 1000, NoiseHeight(0.002, 10)); }

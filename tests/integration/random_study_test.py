@@ -45,9 +45,9 @@ def main(cluster):
     assert csv[0].startswith("seq,id,state,agent_id,duty,sweep_rad,offset_rad,cost"), csv[0]
     assert len(csv) == 21
     assert csv[0].endswith(",reason,deadline_unix_ms,retry_of,timing_jitter_s,source,energy_source,"
-                           "late_feedback_fraction,height_source"), csv[0]
+                           "late_feedback_fraction,height_source,speed_source,operator_distance_m"), csv[0]
     # Simulated trials: the motor model's electrical energy, no feedback timing.
-    assert all(row.endswith(",optimizer,model-electrical,,mocap") for row in csv[1:]), csv[1]
+    assert all(row.endswith(",optimizer,model-electrical,,mocap,mocap,") for row in csv[1:]), csv[1]
     assert cluster.query("PRAGMA integrity_check")[0][0] == "ok"
 
     # SIGTERM stops the server cleanly.
