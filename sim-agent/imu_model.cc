@@ -111,6 +111,28 @@ Result<std::vector<ImuSample>> SimulateImu(const Trace& centre, const std::vecto
   return samples;
 }
 
+Result<std::size_t> CaptureStride(double imu_rate_hz, double capture_rate_hz) {
+  const double ratio = imu_rate_hz / capture_rate_hz;
+  if (!(ratio >= 1.0) || !std::isfinite(ratio) || std::abs(ratio - std::round(ratio)) > 1e-9)
+    return Status::InvalidArgument("the IMU's rate " + std::to_string(imu_rate_hz) +
+                                   " Hz is not a whole multiple of the capture's " + std::to_string(capture_rate_hz) + " Hz");
+  return static_cast<std::size_t>(std::llround(ratio));
+}
+
+Result<Trace> CaptureOf(const Trace& fine, double capture_rate_hz) {
+  Result<std::size_t> stride = CaptureStride(fine.sample_rate_hz, capture_rate_hz);
+  if (!stride.ok()) return stride.status();
+  Trace coarse;
+  coarse.sample_rate_hz = capture_rate_hz;
+  for (std::size_t k = 0; k < fine.t_s.size(); k += *stride) {
+    coarse.t_s.push_back(fine.t_s[k]);
+    coarse.x_m.push_back(fine.x_m[k]);
+    coarse.y_m.push_back(fine.y_m[k]);
+    coarse.z_m.push_back(fine.z_m[k]);
+  }
+  return coarse;
+}
+
 Result<std::vector<double>> VerticalAccelerations(const std::vector<ImuSample>& samples) {
   std::vector<double> accel(samples.size());
   for (std::size_t k = 0; k < samples.size(); ++k) {

@@ -85,6 +85,14 @@ class ImuSensor {
 Result<std::vector<ImuSample>> SimulateImu(const Trace& centre, const std::vector<double>& pitch_rad,
                                            const ImuNoise& noise, std::uint64_t seed);
 
+// How many IMU samples there are per motion-capture sample: imu_rate_hz / capture_rate_hz, which must be a
+// whole number >= 1 (the capture is every stride-th sample of a track recorded at the IMU's rate); fails,
+// naming both rates, otherwise.
+Result<std::size_t> CaptureStride(double imu_rate_hz, double capture_rate_hz);
+// What motion capture at capture_rate_hz sees of a track recorded at the IMU's rate fine.sample_rate_hz:
+// every CaptureStride-th sample from the first.
+Result<Trace> CaptureOf(const Trace& fine, double capture_rate_hz);
+
 // The world-frame vertical acceleration, gravity removed, of each reading (gaitopt::VerticalAcceleration).
 Result<std::vector<double>> VerticalAccelerations(const std::vector<ImuSample>& samples);
 

@@ -14,25 +14,6 @@ TrialOutcome Failed(const std::string& reason) {
   return outcome;
 }
 
-// Every stride-th sample of a trace recorded at a whole multiple of the wanted rate.
-Trace EveryNth(const Trace& fine, std::size_t stride, double rate_hz) {
-  Trace coarse;
-  coarse.sample_rate_hz = rate_hz;
-  for (std::size_t k = 0; k < fine.t_s.size(); k += stride) {
-    coarse.t_s.push_back(fine.t_s[k]);
-    coarse.x_m.push_back(fine.x_m[k]);
-    coarse.y_m.push_back(fine.y_m[k]);
-    coarse.z_m.push_back(fine.z_m[k]);
-  }
-  return coarse;
-}
-
-// rate_hz / base_hz when it is a whole number >= 1, else 0.
-std::size_t WholeRatio(double rate_hz, double base_hz) {
-  const double ratio = rate_hz / base_hz;
-  return ratio >= 1.0 && std::abs(ratio - std::round(ratio)) < 1e-9 ? static_cast<std::size_t>(std::llround(ratio)) : 0;
-}
-
 }  // namespace
 
 SimBody::SimBody(const ModelParams& params, double pace, std::optional<RealityGapOptions> gap, std::optional<SimImu> imu)
@@ -45,12 +26,10 @@ TrialOutcome SimBody::RunTrial(const TrialRequest& request, const std::atomic<bo
   const TrialSpec spec{request.gait, request.duration_s, request.sample_rate_hz};
   // With an IMU the model records at its rate; the trace keeps every stride-th sample.
   TrialSpec recorded = gap_ ? gap_->CaptureSpec(spec) : spec;
-  std::size_t stride = 1;
+  const double capture_rate_hz = recorded.sample_rate_hz;
   if (imu_) {
-    stride = WholeRatio(imu_->rate_hz, recorded.sample_rate_hz);
-    if (stride == 0)
-      return Failed("the IMU's rate " + std::to_string(imu_->rate_hz) + " Hz is not a whole multiple of the trace's " +
-                    std::to_string(recorded.sample_rate_hz) + " Hz");
+    if (Result<std::size_t> stride = CaptureStride(imu_->rate_hz, capture_rate_hz); !stride.ok())
+      return Failed(stride.message());
     recorded.sample_rate_hz = imu_->rate_hz;
   }
   const std::uint64_t trial_index = trials_run_++;
@@ -95,7 +74,9 @@ TrialOutcome SimBody::RunTrial(const TrialRequest& request, const std::atomic<bo
     outcome.imu.sample_rate_hz = imu_->rate_hz;
     outcome.imu.accel_z_mps2 = std::move(accel).value();
     for (const ImuSample& reading : *readings) outcome.imu.t_s.push_back(reading.t_s);
-    record->trace = EveryNth(record->trace, stride, imu_->rate_hz / static_cast<double>(stride));
+    Result<Trace> captured = CaptureOf(record->trace, capture_rate_hz);
+    if (!captured.ok()) return Failed(captured.message());
+    record->trace = std::move(captured).value();
   }
   outcome.trace = gap_ ? gap_->FinishTrial(*record, spec) : std::move(record->trace);
   if (imu_) outcome.trace.z_m.clear();  // no motion capture: the heights are not measured

@@ -24,10 +24,8 @@ Result<sim::TrialRecord> RunImuTrial(const gaitopt::StudyConfig& config, const s
   const sim::ModelParams params = sim::RealityGap::Apply(base, perturbation);
   if (std::string why; !params.Valid(&why)) return Status::InvalidArgument("reality gap: perturbed model: " + why);
   const sim::TrialSpec capture = gap.CaptureSpec(spec);
-  const double ratio = imu.rate_hz / capture.sample_rate_hz;
-  const auto stride = static_cast<std::size_t>(std::llround(ratio));
-  if (stride < 1 || std::abs(ratio - static_cast<double>(stride)) > 1e-9)
-    return Status::InvalidArgument("IMU rate must be a whole multiple of the capture rate");
+  if (Result<std::size_t> stride = sim::CaptureStride(imu.rate_hz, capture.sample_rate_hz); !stride.ok())
+    return stride.status();
   sim::TrialSpec fine = capture;
   fine.sample_rate_hz = imu.rate_hz;
   sim::QrhexModel model(params);
@@ -36,15 +34,9 @@ Result<sim::TrialRecord> RunImuTrial(const gaitopt::StudyConfig& config, const s
   Result<sim::TrialRecord> record = model.Finish();
   if (!record.ok()) return record;
   const Trace centre = record->trace;  // the true centre at the IMU's rate
-  Trace& coarse = record->trace;
-  coarse = Trace{};
-  coarse.sample_rate_hz = capture.sample_rate_hz;
-  for (std::size_t k = 0; k < centre.t_s.size(); k += stride) {
-    coarse.t_s.push_back(centre.t_s[k]);
-    coarse.x_m.push_back(centre.x_m[k]);
-    coarse.y_m.push_back(centre.y_m[k]);
-    coarse.z_m.push_back(centre.z_m[k]);
-  }
+  Result<Trace> coarse = sim::CaptureOf(centre, capture.sample_rate_hz);
+  if (!coarse.ok()) return coarse.status();
+  record->trace = std::move(coarse).value();
   record->trace = gap.FinishTrial(*record, spec);
 
   Result<std::vector<sim::ImuSample>> readings = sim::SimulateImu(centre, record->pitch_rad, imu.noise, imu_seed);

@@ -149,14 +149,12 @@ int main(int argc, char** argv) {
       ++failed;
       continue;
     }
-    gaitopt::Trace mocap;
-    mocap.sample_rate_hz = mocap_rate_hz;
-    for (std::size_t k = 0; k < record->trace.t_s.size(); k += stride) {
-      mocap.t_s.push_back(record->trace.t_s[k]);
-      mocap.x_m.push_back(record->trace.x_m[k]);
-      mocap.y_m.push_back(record->trace.y_m[k]);
-      mocap.z_m.push_back(record->trace.z_m[k]);
+    auto captured = gaitopt::sim::CaptureOf(record->trace, mocap_rate_hz);
+    if (!captured.ok()) {
+      ++failed;
+      continue;
     }
+    const gaitopt::Trace& mocap = *captured;
     auto truth = gaitopt::ScoreTrace(mocap, frequency_hz, cost);
     auto imu = gaitopt::sim::SimulateImu(record->trace, record->pitch_rad, noise, seed + i);
     if (!truth.ok() || !imu.ok()) {
