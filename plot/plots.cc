@@ -170,6 +170,7 @@ Result<Figure> TraceFigure(const json& answer) {
       label = "vertical acceleration, IMU (m/s^2)";
       name = "a_z";
     }
+    if (values->empty()) continue;  // a robot without motion capture records no track
     Panel panel;
     panel.x_label = "time since the trial started (s)";
     panel.y_label = label;
@@ -177,6 +178,7 @@ Result<Figure> TraceFigure(const json& answer) {
     panel.vlines.push_back({settle_s, "settle " + Number(settle_s) + " s"});
     figure.panels.push_back(std::move(panel));
   }
+  if (figure.panels.empty()) return Status::InvalidArgument(TrialName(answer) + " has neither heights, a track nor IMU samples");
   figure.panels.front().note = "Samples before the settle time (dashed) are not scored.";
   return figure;
 }

@@ -189,6 +189,11 @@ HealthReport EvaluateDrivers(const DriverObservation& seen, const RobotConfig& c
                             config.imu.rate_hz, check.min_rate_fraction));
     out.push_back(StampCheck("imu.stamps", seen.imu_ages_s, 0, check.max_stamp_age_s));
   }
+  if (config.mocap.backend == MocapBackend::kNone) {
+    out.push_back({"mocap.topic", true, "none configured: heights from the IMU, the speed from the operator, pitch and "
+                                        "roll limits from the IMU's attitude; safety.corridor is not enforced"});
+    return report;
+  }
   if (seen.mocap_replay) {
     out.push_back({"mocap.topic", true, "csv replay: no live motion capture to check"});
     return report;
@@ -217,7 +222,7 @@ HealthReport EvaluateDrivers(const DriverObservation& seen, const RobotConfig& c
 HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* battery, ImuSource* imu,
                           const RobotConfig& config, const std::atomic<bool>& stop) {
   DriverObservation seen;
-  seen.mocap_replay = config.mocap.backend == MocapBackend::kCsv;
+  seen.mocap_replay = config.mocap.backend == MocapBackend::kCsv || mocap == nullptr;
   seen.battery_configured = battery != nullptr;
   seen.imu_configured = imu != nullptr;
   const auto poll = [&](bool measuring) {

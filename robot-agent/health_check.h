@@ -70,7 +70,7 @@ HealthReport EvaluateDrivers(const DriverObservation& observed, const RobotConfi
 
 // Observes the back ends (config.check.discovery_s at most for the first messages, then window_s) and
 // evaluates. Stops early, with what it has, when stop is set.
-// battery: the ros2-battery source, or null; imu: the ros2-imu source, or null.
+// mocap: null for mocap.backend none; battery: the ros2-battery source, or null; imu: the ros2-imu source, or null.
 HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* battery, ImuSource* imu,
                           const RobotConfig& config, const std::atomic<bool>& stop);
 

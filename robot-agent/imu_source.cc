@@ -57,4 +57,25 @@ Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const Im
   return imu;
 }
 
+Result<Attitude> MeanAttitude(const std::vector<ImuReading>& readings, double from_unix_s, double to_unix_s) {
+  double roll = 0.0, pitch = 0.0, yaw_sin = 0.0, yaw_cos = 0.0;
+  int count = 0;
+  for (const ImuReading& reading : readings) {
+    if (!(reading.stamp_unix_s >= from_unix_s && reading.stamp_unix_s <= to_unix_s)) continue;
+    const Attitude attitude = AttitudeOf(reading);
+    roll += attitude.roll_rad;
+    pitch += attitude.pitch_rad;
+    yaw_sin += std::sin(attitude.yaw_rad);
+    yaw_cos += std::cos(attitude.yaw_rad);
+    ++count;
+  }
+  if (count == 0) {
+    char text[120];
+    std::snprintf(text, sizeof text, "the IMU sent no reading while the robot stood (%.3f s before the gait)",
+                  to_unix_s - from_unix_s);
+    return Status::InvalidArgument(text);
+  }
+  return Attitude{roll / count, pitch / count, std::atan2(yaw_sin, yaw_cos)};
+}
+
 }  // namespace gaitopt::robot

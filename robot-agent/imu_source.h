@@ -12,6 +12,7 @@
 #include "gait/imu.h"
 #include "gait/status.h"
 #include "gait/trace.h"
+#include "robot-agent/mocap_source.h"
 #include "robot-agent/motor_bus.h"
 
 namespace gaitopt::robot {
@@ -47,5 +48,12 @@ struct ImuWindow {
 // t = T s (imu.max_gap_s ...)" when readings around a grid point, or the window's edge and the first or
 // last reading, are further apart than max_gap_s.
 Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const ImuWindow& window);
+
+// The mean attitude of the readings stamped in [from_unix_s, to_unix_s] (the standing attitude of a robot
+// without motion capture); fails when none is.
+Result<Attitude> MeanAttitude(const std::vector<ImuReading>& readings, double from_unix_s, double to_unix_s);
+inline Attitude AttitudeOf(const ImuReading& reading) {
+  return AttitudeOf(reading.orientation.x, reading.orientation.y, reading.orientation.z, reading.orientation.w);
+}
 
 }  // namespace gaitopt::robot

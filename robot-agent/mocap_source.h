@@ -26,7 +26,8 @@ struct MocapSample {
 };
 
 // ZYX angles of a quaternion (normalised first). The identity for a zero quaternion.
-Attitude AttitudeOf(const MocapSample& sample);
+Attitude AttitudeOf(double qx, double qy, double qz, double qw);
+inline Attitude AttitudeOf(const MocapSample& sample) { return AttitudeOf(sample.qx, sample.qy, sample.qz, sample.qw); }
 
 class MocapSource {
  public:

@@ -25,7 +25,7 @@ double UnixNow() {
 // started (CLOCK_MONOTONIC); Unix time is unix0_ + t_s.
 class TrialRun {
  public:
-  TrialRun(const RobotConfig& config, MotorBus& motors, MocapSource& mocap, PowerSource* battery, ImuSource* imu,
+  TrialRun(const RobotConfig& config, MotorBus& motors, MocapSource* mocap, PowerSource* battery, ImuSource* imu,
            const TrialRequest& request, const std::atomic<bool>& stop)
       : config_(config), motors_(motors), mocap_(mocap), battery_(battery), imu_(imu), request_(request), stop_(stop),
         safety_(config.safety), loop_(config.control_rate_hz) {}
@@ -50,7 +50,7 @@ class TrialRun {
 
   const RobotConfig& config_;
   MotorBus& motors_;
-  MocapSource& mocap_;
+  MocapSource* mocap_;    // null: no pose of the body (mocap.backend none); the IMU's attitude stands in
   PowerSource* battery_;  // null: no battery back end
   ImuSource* imu_;        // null: heights from motion capture
   const TrialRequest& request_;
@@ -71,6 +71,7 @@ class TrialRun {
   double last_effort_stamp_ = 0.0;
   std::vector<PowerSample> power_;  // the battery's readings over the trial
   std::vector<ImuReading> imu_readings_;  // the IMU's over the trial
+  double last_imu_s_ = -1.0;              // when the newest reading arrived
   std::int64_t gait_feedback_ = 0;  // feedback polls during the gait ...
   std::int64_t late_feedback_ = 0;  // ... at which the newest joint state was older than trace.max_feedback_lag_s
   double worst_feedback_lag_s_ = 0.0;
@@ -86,14 +87,15 @@ Status TrialRun::WaitForFeedback() {
   const double give_up_s = MonotonicNow() + config_.safety.startup_timeout_s;
   while (MonotonicNow() < give_up_s && !stop_.load()) {
     PollFeedback(0.0, false);
-    if (joints_ && last_valid_frame_) return Status::Ok();
+    if (joints_ && (mocap_ != nullptr ? last_valid_frame_.has_value() : last_imu_s_ >= 0.0)) return Status::Ok();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   if (stop_.load()) return Status::InvalidArgument("interrupted before the trial started");
   char text[300];
+  const std::string feedback = mocap_ != nullptr ? mocap_->Describe() : imu_->Describe();
   std::snprintf(text, sizeof text, "no %s within safety.startup_timeout_s %g s (%s; %s)",
-                !joints_ ? "joint state" : "tracked motion-capture frame", config_.safety.startup_timeout_s,
-                motors_.Describe().c_str(), mocap_.Describe().c_str());
+                !joints_ ? "joint state" : mocap_ != nullptr ? "tracked motion-capture frame" : "IMU reading",
+                config_.safety.startup_timeout_s, motors_.Describe().c_str(), feedback.c_str());
   return Status::InvalidArgument(text);
 }
 
@@ -124,9 +126,16 @@ void TrialRun::PollFeedback(double t_s, bool in_gait) {
     if (Result<std::vector<PowerSample>> readings = battery_->Poll(); readings.ok())
       power_.insert(power_.end(), readings->begin(), readings->end());
   if (imu_ != nullptr)
-    if (Result<std::vector<ImuReading>> readings = imu_->Poll(); readings.ok())
+    if (Result<std::vector<ImuReading>> readings = imu_->Poll(); readings.ok() && !readings->empty()) {
       imu_readings_.insert(imu_readings_.end(), readings->begin(), readings->end());
-  Result<std::vector<MocapSample>> frames = mocap_.Poll(unix0_ + t_s);
+      last_imu_s_ = t_s;
+      // Without motion capture the IMU's attitude is what the pitch and roll limits judge.
+      if (mocap_ == nullptr)
+        for (const ImuReading& reading : *readings)
+          if (!pose_problem_) pose_problem_ = safety_.CheckAttitude(AttitudeOf(reading));
+    }
+  if (mocap_ == nullptr) return;
+  Result<std::vector<MocapSample>> frames = mocap_->Poll(unix0_ + t_s);
   if (!frames.ok()) return;
   for (const MocapSample& frame : *frames) {
     frames_.push_back(frame);
@@ -139,7 +148,8 @@ void TrialRun::PollFeedback(double t_s, bool in_gait) {
 
 std::optional<std::string> TrialRun::CheckSafety(double t_s, const LegAngles& setpoint) {
   if (pose_problem_) return pose_problem_;
-  if (auto lost = safety_.CheckMocapFresh(t_s, last_valid_frame_s_)) return lost;
+  if (auto lost = mocap_ != nullptr ? safety_.CheckMocapFresh(t_s, last_valid_frame_s_) : safety_.CheckImuFresh(t_s, last_imu_s_))
+    return lost;
   if (auto lost = safety_.CheckJointsFresh(t_s, last_joint_s_)) return lost;
   return safety_.CheckFollowing(t_s, setpoint, joints_->position_rad);
 }
@@ -157,6 +167,16 @@ void TrialRun::MeasureStandingIfDue(double t_s, const TrialPlan& plan) {
   // The second half of the settle time: the body has stopped moving after the approach.
   const double to_s = plan.gait_start_s() - config_.stand.ramp_s;
   const double from_s = to_s - config_.stand.settle_s / 2.0;
+  if (mocap_ == nullptr) {
+    Result<Attitude> attitude = MeanAttitude(imu_readings_, unix0_ + from_s, unix0_ + to_s);
+    if (!attitude.ok()) return BeginStop(t_s, attitude.message(), OutcomeKind::kFailed);
+    standing_ = StandingReference{};
+    standing_->attitude = *attitude;
+    safety_.SetStandingAttitude(*attitude);
+    spdlog::info("trial {}: standing (IMU) at pitch {:.3f} rad, roll {:.3f} rad", request_.trial_id,
+                 attitude->pitch_rad, attitude->roll_rad);
+    return;
+  }
   Result<StandingReference> standing =
       MeasureStanding(frames_, unix0_ + from_s, unix0_ + to_s, config_.stand.height_m);
   if (!standing.ok()) return BeginStop(t_s, standing.message(), OutcomeKind::kFailed);
@@ -182,20 +202,22 @@ void TrialRun::AnnounceMarksIfDue(double t_s, const TrialPlan& plan) {
 }
 
 TrialOutcome TrialRun::Execute() {
-  mocap_.Restart(UnixNow());
+  if (mocap_ != nullptr) mocap_->Restart(UnixNow());
   unix0_ = UnixNow();
   if (Status ready = WaitForFeedback(); !ready.ok()) {
     TrialOutcome outcome = Fail(ready.message());
     if (stop_.load()) outcome.kind = OutcomeKind::kAborted;
     return outcome;
   }
-  if (auto outside = safety_.CheckPose(*last_valid_frame_)) return Fail("not started: " + *outside);
+  if (mocap_ != nullptr)
+    if (auto outside = safety_.CheckPose(*last_valid_frame_)) return Fail("not started: " + *outside);
   const TrialPlan plan(request_.gait, request_.duration_s, config_.stand, joints_->position_rad);
   if (Status fast = plan.CheckVelocity(config_.motors.joints); !fast.ok()) return Fail("not started: " + fast.message());
 
   loop_.Start();
   unix0_ = UnixNow();
   last_joint_s_ = last_valid_frame_s_ = 0.0;  // fresh as of now: they just arrived
+  if (last_imu_s_ >= 0.0) last_imu_s_ = 0.0;
   for (;;) {
     const double t_s = loop_.WaitNext();
     const TrialPhase phase = plan.PhaseAt(t_s);
@@ -242,8 +264,9 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
   }
   const double gait_start_unix_s = unix0_ + plan.gait_start_s();
   spdlog::info("trial {}: gait started at {:.6f} (Unix s)", request_.trial_id, gait_start_unix_s);
-  Result<Trace> trace = BuildTrace(frames_, *standing_,
-                                   {gait_start_unix_s, request_.duration_s, request_.sample_rate_hz, config_.trace.max_gap_s});
+  const TraceWindow window{gait_start_unix_s, request_.duration_s, request_.sample_rate_hz, config_.trace.max_gap_s};
+  // Without motion capture the trace is the trial's clock alone: no heights, no track.
+  Result<Trace> trace = mocap_ != nullptr ? BuildTrace(frames_, *standing_, window) : ClockOnlyTrace(window);
   if (!trace.ok()) {
     outcome.reason = trace.message();
     return outcome;
@@ -284,7 +307,7 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
 }  // namespace
 
 TrialOutcome RobotBody::RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) {
-  TrialRun run(config_, *motors_, *mocap_, battery_, imu_, request, stop);
+  TrialRun run(config_, *motors_, mocap_, battery_, imu_, request, stop);
   TrialOutcome outcome = run.Execute();
   if (outcome.kind != OutcomeKind::kCompleted)
     spdlog::warn("trial {} {}: {}", request.trial_id, outcome.kind == OutcomeKind::kAborted ? "aborted" : "failed",

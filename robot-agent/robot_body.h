@@ -8,6 +8,8 @@
 // (battery or joint-mechanical) and the share of its ticks with stale feedback go with the result. With an
 // IMU (imu.backend ros2-imu) the trial's heights are left out and its IMU's vertical acceleration over the
 // gait goes instead (height_source "imu", imu_source.h); the planar track still comes from the MocapSource.
+// Without one (mocap.backend none) the IMU's attitude stands in for the pose in the safety limits and the
+// standing attitude, and the trace holds the trial's clock only: the operator measures the speed.
 #pragma once
 
 #include <atomic>
@@ -23,7 +25,7 @@ namespace gaitopt::robot {
 
 class RobotBody : public agent::Body {
  public:
-  // motors, mocap, battery and imu must outlive the body. battery null: the energy is the joints' mechanical
+  // motors, mocap, battery and imu must outlive the body. mocap null: mocap.backend none (imu required). battery null: the energy is the joints' mechanical
   // energy; otherwise the battery's over the gait ("battery"), or mechanical when its readings fail. imu
   // null: the heights come from motion capture.
   RobotBody(const RobotConfig& config, MotorBus* motors, MocapSource* mocap, PowerSource* battery = nullptr,

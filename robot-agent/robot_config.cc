@@ -119,7 +119,7 @@ void ReadMotors(const json& object, MotorConfig* motors, std::string* error) {
 
 constexpr MocapBackend kMocapBackends[] = {MocapBackend::kRos2Pose, MocapBackend::kRos2Transform,
                                            MocapBackend::kRos2Tf, MocapBackend::kRos2Odometry,
-                                           MocapBackend::kRos2RigidBodies, MocapBackend::kCsv};
+                                           MocapBackend::kRos2RigidBodies, MocapBackend::kCsv, MocapBackend::kNone};
 
 void ReadMocap(const json& object, const std::string& base_dir, MocapConfig* mocap, std::string* error) {
   Fields f(object, "mocap", error);
@@ -150,7 +150,7 @@ void ReadMocap(const json& object, const std::string& base_dir, MocapConfig* moc
            "frame, e.g. \"world\", and the robot body's frame)");
   if (f.ok() && mocap->backend == MocapBackend::kRos2RigidBodies && mocap->rigid_body.empty())
     f.Fail("mocap.rigid_body is required with mocap.backend \"ros2-rigid-bodies\" (the body's rigid_body_name)");
-  if (f.ok() && mocap->backend != MocapBackend::kCsv && mocap->topic.empty())
+  if (f.ok() && mocap->backend != MocapBackend::kCsv && mocap->backend != MocapBackend::kNone && mocap->topic.empty())
     f.Fail("mocap.topic must not be empty");
   if (f.ok() && mocap->backend == MocapBackend::kCsv) {
     if (mocap->csv_path.empty()) f.Fail("mocap.csv_path is required with mocap.backend \"csv\"");
@@ -226,6 +226,7 @@ const char* MocapBackendName(MocapBackend backend) {
     case MocapBackend::kRos2Odometry: return "ros2-odometry";
     case MocapBackend::kRos2RigidBodies: return "ros2-rigid-bodies";
     case MocapBackend::kCsv: return "csv";
+    case MocapBackend::kNone: return "none";
   }
   return "csv";
 }
@@ -237,7 +238,8 @@ const char* DefaultMocapTopic(MocapBackend backend) {
     case MocapBackend::kRos2Tf: return "tf";
     case MocapBackend::kRos2Odometry: return "odom";
     case MocapBackend::kRos2RigidBodies: return "rigid_bodies";
-    case MocapBackend::kCsv: return "";
+    case MocapBackend::kCsv:
+    case MocapBackend::kNone: return "";
   }
   return "";
 }
@@ -307,6 +309,10 @@ Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::st
     c.RejectUnknown();
   }
   f.RejectUnknown();
+  if (error.empty() && config.mocap.backend == MocapBackend::kNone &&
+      (config.imu.backend == ImuBackend::kNone || !config.trace.operator_speed))
+    error = "mocap.backend \"none\" needs imu.backend \"ros2-imu\" (the heights) and trace.speed_source \"operator\" "
+            "(the speed): without a pose of the body a trial has neither";
   if (!error.empty()) return Status::InvalidArgument(error);
   return config;
 }

@@ -29,8 +29,10 @@ enum class MotorBackend { kRos2Control };
 // ros2-pose: geometry_msgs/PoseStamped (vrpn_mocap); ros2-transform: geometry_msgs/TransformStamped
 // (vicon_bridge); ros2-tf: tf2_msgs/TFMessage on /tf, the transform of one frame pair; ros2-odometry:
 // nav_msgs/Odometry's pose; ros2-rigid-bodies: mocap4r2_msgs/RigidBodies (MOCAP4ROS2's Vicon, OptiTrack
-// and Qualisys drivers), one body by name; csv: a recorded export.
-enum class MocapBackend { kRos2Pose, kRos2Transform, kRos2Tf, kRos2Odometry, kRos2RigidBodies, kCsv };
+// and Qualisys drivers), one body by name; csv: a recorded export; none: no pose of the body at all (needs
+// imu.backend ros2-imu for the heights and trace.speed_source operator for the speed: the IMU's attitude
+// then gives the pitch and roll limits, and nothing enforces safety.corridor).
+enum class MocapBackend { kRos2Pose, kRos2Transform, kRos2Tf, kRos2Odometry, kRos2RigidBodies, kCsv, kNone };
 
 struct MotorConfig {
   MotorBackend backend = MotorBackend::kRos2Control;
@@ -56,7 +58,7 @@ struct MocapConfig {
   std::string csv_path;    // csv: a Vicon-style export, replayed in real time from each trial's start
   double rate_hz = 100.0;  // frames per second the bridge publishes (the health check's expectation)
 };
-// "vrpn_mocap/qrhex/pose", "vicon/qrhex/qrhex", "tf", "odom", "rigid_bodies"; "" for csv.
+// "vrpn_mocap/qrhex/pose", "vicon/qrhex/qrhex", "tf", "odom", "rigid_bodies"; "" for csv and none.
 const char* DefaultMocapTopic(MocapBackend backend);
 
 struct StandConfig {
@@ -162,7 +164,7 @@ Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::st
 Result<RobotConfig> LoadRobotConfig(const std::string& path);
 
 const char* MotorBackendName(MotorBackend backend);  // "ros2-control"
-const char* MocapBackendName(MocapBackend backend);  // "ros2-pose", ..., "csv"
+const char* MocapBackendName(MocapBackend backend);  // "ros2-pose", ..., "csv", "none"
 
 // Joint position (wire) from a clock angle and back.
 inline double ToJointPosition(const JointConfig& joint, double angle_rad) {

@@ -112,7 +112,7 @@ robot::HealthReport CheckHealth(const robot::RobotConfig& config, const robot::C
                                 robot::MotorBus* motors, robot::MocapSource* mocap, robot::PowerSource* battery,
                                 robot::ImuSource* imu, std::ostream& out) {
   spdlog::info("checking the drivers: {}; {}{}{} (at most {} s for discovery, {} s measuring)", motors->Describe(),
-               mocap->Describe(), battery != nullptr ? "; " + battery->Describe() : "",
+               mocap != nullptr ? mocap->Describe() : "no motion capture", battery != nullptr ? "; " + battery->Describe() : "",
                imu != nullptr ? "; " + imu->Describe() : "", config.check.discovery_s, config.check.window_s);
   robot::HealthReport report = robot::CheckDrivers(motors, mocap, battery, imu, config, program::StopRequested());
   report.checks.insert(report.checks.begin(), socket_buffer);
@@ -140,14 +140,14 @@ int RunOnRobot(const RobotOptions& run, const robot::RobotConfig& config,
     robot::Ros2ControlBus motors(*drivers, config.motors);
     std::unique_ptr<robot::MocapSource> mocap;
     if (recording) mocap = std::make_unique<robot::CsvReplaySource>(std::move(*recording), config.mocap.csv_path);
-    else mocap = robot::MakeRos2MocapSource(*drivers, config.mocap);
+    else if (config.mocap.backend != robot::MocapBackend::kNone) mocap = robot::MakeRos2MocapSource(*drivers, config.mocap);
     std::unique_ptr<robot::PowerSource> battery;
     if (config.energy.backend == robot::EnergyBackend::kRos2Battery)
       battery = robot::MakeRos2PowerSource(*drivers, config.energy);
     std::unique_ptr<robot::ImuSource> imu;
     if (config.imu.backend == robot::ImuBackend::kRos2Imu) imu = robot::MakeRos2ImuSource(*drivers, config.imu);
     spdlog::info("robot {}: {}; {}; energy from {}; heights from {}; control loop at {} Hz", config.name,
-                 motors.Describe(), mocap->Describe(), battery ? battery->Describe() : "the joints (mechanical)",
+                 motors.Describe(), mocap ? mocap->Describe() : "no motion capture (speed from the operator)", battery ? battery->Describe() : "the joints (mechanical)",
                  imu ? imu->Describe() + " (IMU trials, height_source imu)" : "motion capture", config.control_rate_hz);
     robot::HealthReport health = CheckHealth(config, socket_buffer, &motors, mocap.get(), battery.get(), imu.get(),
                                              run.check ? std::cout : std::cerr);

@@ -279,7 +279,8 @@ std::unique_ptr<MocapSource> MakeRos2MocapSource(const wire::Participant& partic
     case MocapBackend::kRos2Odometry: return std::make_unique<Ros2MocapSource<ros2::Odometry>>(participant, config);
     case MocapBackend::kRos2RigidBodies: return std::make_unique<Ros2MocapSource<ros2::RigidBodies>>(participant, config);
     case MocapBackend::kRos2Pose:
-    case MocapBackend::kCsv: break;
+    case MocapBackend::kCsv:
+    case MocapBackend::kNone: break;
   }
   return std::make_unique<Ros2MocapSource<ros2::PoseStamped>>(participant, config);
 }

@@ -32,8 +32,11 @@ std::optional<std::string> SafetyMonitor::CheckPose(const MocapSample& frame) co
   if (frame.y_m < box.y_min_m || frame.y_m > box.y_max_m)
     return Format("body at y = %.3f m left the corridor (safety.corridor y in [%g, ", frame.y_m, box.y_min_m) +
            Format("%g] m)", box.y_max_m, 0);
+  return CheckAttitude(AttitudeOf(frame));
+}
+
+std::optional<std::string> SafetyMonitor::CheckAttitude(const Attitude& now) const {
   if (!standing_) return std::nullopt;
-  const Attitude now = AttitudeOf(frame);
   const double pitch = WrapAngle(now.pitch_rad - standing_->pitch_rad);
   const double roll = WrapAngle(now.roll_rad - standing_->roll_rad);
   if (std::abs(pitch) > limits_.max_pitch_rad)
@@ -47,6 +50,13 @@ std::optional<std::string> SafetyMonitor::CheckMocapFresh(double now_s, double l
   if (last_valid_s >= 0.0 && now_s - last_valid_s <= limits_.mocap_timeout_s) return std::nullopt;
   if (last_valid_s < 0.0) return std::string("motion capture lost: no tracked frame of the body yet");
   return Format("motion capture lost: no tracked frame for %.3f s (safety.mocap_timeout_s %g)", now_s - last_valid_s,
+                limits_.mocap_timeout_s);
+}
+
+std::optional<std::string> SafetyMonitor::CheckImuFresh(double now_s, double last_reading_s) const {
+  if (last_reading_s >= 0.0 && now_s - last_reading_s <= limits_.mocap_timeout_s) return std::nullopt;
+  if (last_reading_s < 0.0) return std::string("IMU lost: no reading yet");
+  return Format("IMU lost: no reading for %.3f s (safety.mocap_timeout_s %g)", now_s - last_reading_s,
                 limits_.mocap_timeout_s);
 }
 

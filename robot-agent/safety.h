@@ -22,8 +22,13 @@ class SafetyMonitor {
   // A tracked frame: inside the corridor, and (once the standing attitude is set) pitch and roll within
   // their limits. Untracked frames are not judged here (see CheckMocapFresh).
   std::optional<std::string> CheckPose(const MocapSample& frame) const;
+  // Pitch and roll within their limits of the standing attitude (none before it is set): a pose without a
+  // position, the IMU's attitude on a robot without motion capture (mocap.backend none).
+  std::optional<std::string> CheckAttitude(const Attitude& attitude) const;
   // now_s and last_valid_s on one clock (the loop's); last_valid_s < 0 when no tracked frame came yet.
   std::optional<std::string> CheckMocapFresh(double now_s, double last_valid_s) const;
+  // The same for the IMU's readings where it stands in for motion capture, with the same timeout.
+  std::optional<std::string> CheckImuFresh(double now_s, double last_reading_s) const;
   std::optional<std::string> CheckJointsFresh(double now_s, double last_joint_s) const;
   // The commanded against the measured joint angles; stops when some leg stays further off than
   // max_following_error_rad for following_error_time_s.

@@ -25,10 +25,10 @@ Point Interpolate(const Point& a, const Point& b, double t_s) {
 
 }  // namespace
 
-Attitude AttitudeOf(const MocapSample& s) {
-  const double norm = std::sqrt(s.qx * s.qx + s.qy * s.qy + s.qz * s.qz + s.qw * s.qw);
+Attitude AttitudeOf(double qx, double qy, double qz, double qw) {
+  const double norm = std::sqrt(qx * qx + qy * qy + qz * qz + qw * qw);
   if (!(norm > 0.0)) return {};
-  const double x = s.qx / norm, y = s.qy / norm, z = s.qz / norm, w = s.qw / norm;
+  const double x = qx / norm, y = qy / norm, z = qz / norm, w = qw / norm;
   Attitude a;
   a.roll_rad = std::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y));
   a.pitch_rad = std::asin(std::clamp(2.0 * (w * y - z * x), -1.0, 1.0));
@@ -60,6 +60,15 @@ Result<StandingReference> MeasureStanding(const std::vector<MocapSample>& frames
   ref.ground_z_m = z_sum / ref.frames - standing_height_m;
   ref.attitude = {roll_sum / ref.frames, pitch_sum / ref.frames, std::atan2(yaw_sin, yaw_cos)};
   return ref;
+}
+
+Result<Trace> ClockOnlyTrace(const TraceWindow& window) {
+  const long samples = std::lround(window.duration_s * window.sample_rate_hz);
+  if (!(window.sample_rate_hz > 0.0) || samples < 1) return Status::InvalidArgument("trace window holds no samples");
+  Trace trace;
+  trace.sample_rate_hz = window.sample_rate_hz;
+  for (long k = 0; k < samples; ++k) trace.t_s.push_back(static_cast<double>(k) / window.sample_rate_hz);
+  return trace;
 }
 
 Result<Trace> BuildTrace(std::vector<MocapSample> frames, const StandingReference& standing,

@@ -41,4 +41,8 @@ struct TraceWindow {
 Result<Trace> BuildTrace(std::vector<MocapSample> frames, const StandingReference& standing,
                          const TraceWindow& window);
 
+// The trace of a robot without motion capture (mocap.backend none): the same grid t_k, with no heights
+// and no track.
+Result<Trace> ClockOnlyTrace(const TraceWindow& window);
+
 }  // namespace gaitopt::robot

@@ -592,13 +592,18 @@ std::string TraceCsv(const json& answer, bool imu) {
     return out.str();
   }
   const json& trace = answer.at("trace");
-  const json& z = trace.at("z_m");
+  // An IMU trial has no heights, and one without motion capture no track: their fields stay empty.
+  const auto field = [](const json& values, std::size_t i, char* text, std::size_t size) {
+    text[0] = '\0';
+    if (i < values.size()) std::snprintf(text, size, "%.17g", values[i].get<double>());
+    return text;
+  };
   out << "t_s,z_m,x_m,y_m\n";
   for (std::size_t i = 0; i < trace.at("t_s").size(); ++i) {
-    char height[32] = "";
-    if (i < z.size()) std::snprintf(height, sizeof height, "%.17g", z[i].get<double>());
-    std::snprintf(line, sizeof line, "%.17g,%s,%.17g,%.17g\n", trace.at("t_s")[i].get<double>(), height,
-                  trace.at("x_m")[i].get<double>(), trace.at("y_m")[i].get<double>());
+    char z[32], x[32], y[32];
+    std::snprintf(line, sizeof line, "%.17g,%s,%s,%s\n", trace.at("t_s")[i].get<double>(),
+                  field(trace.at("z_m"), i, z, sizeof z), field(trace.at("x_m"), i, x, sizeof x),
+                  field(trace.at("y_m"), i, y, sizeof y));
     out << line;
   }
   return out.str();

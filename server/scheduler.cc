@@ -712,7 +712,9 @@ Status Scheduler::ValidateTrace(const TrialResult& result, const StudyConfig& co
                          std::to_string(expected) + " (duration x sample rate)");
   if (imu && !trace.z_m.empty())
     return Status::InvalidArgument("an IMU trial's trace has no heights, but z_m has " + std::to_string(trace.z_m.size()));
-  if ((!imu && trace.z_m.size() != expected) || trace.x_m.size() != expected || trace.y_m.size() != expected)
+  // A robot without motion capture whose operator measured the distance sends no track at all.
+  const bool tracked = !(speed_source == "operator" && trace.x_m.empty() && trace.y_m.empty());
+  if ((!imu && trace.z_m.size() != expected) || (tracked && (trace.x_m.size() != expected || trace.y_m.size() != expected)))
     return Status::InvalidArgument(imu ? "trace vectors t_s, x_m, y_m differ in length"
                                        : "trace vectors t_s, z_m, x_m, y_m differ in length");
   for (const auto& [values, name] : {std::pair{&trace.t_s, "t_s"}, std::pair{&trace.z_m, "z_m"},
@@ -796,8 +798,19 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
     return Reject(result, trial.study_id, valid.message(), now_unix_ms);
   const double frequency_hz = config.GaitAt(trial.parameters).frequency_hz;
   const bool from_imu = config.cost.height_source == "imu";
-  Result<GaitMetrics> scored = from_imu ? ScoreImuTrial(result.outcome.trace, result.outcome.imu, frequency_hz, config.cost)
-                                        : ScoreTrace(result.outcome.trace, frequency_hz, config.cost);
+  const Trace& trace = result.outcome.trace;
+  // No track (the operator measured the speed): S is scored with a still track, whose speed the operator's
+  // distance replaces below; the stored trace keeps no track.
+  const bool tracked = !trace.x_m.empty() || !trace.y_m.empty();
+  Trace still;
+  if (!tracked) {
+    still = trace;
+    still.x_m.assign(trace.t_s.size(), 0.0);
+    still.y_m.assign(trace.t_s.size(), 0.0);
+  }
+  const Trace& scoring = tracked ? trace : still;
+  Result<GaitMetrics> scored = from_imu ? ScoreImuTrial(scoring, result.outcome.imu, frequency_hz, config.cost)
+                                        : ScoreTrace(scoring, frequency_hz, config.cost);
   if (scored.ok() && result.outcome.operator_distance_m)
     scored = WithOperatorSpeed(*scored, *result.outcome.operator_distance_m, config.trial.duration_s, config.cost);
   if (!scored.ok()) return Reject(result, trial.study_id, "cannot score the trace: " + scored.message(), now_unix_ms);
@@ -813,7 +826,7 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   metrics.speed_mps = scored->speed_mps;
   metrics.harmonic_score = scored->harmonic_score;
   metrics.reward = scored->reward;
-  metrics.distance_m = DistanceTravelled(result.outcome.trace);
+  metrics.distance_m = tracked ? DistanceTravelled(trace) : *result.outcome.operator_distance_m;
   metrics.energy_j = result.outcome.energy_j;
   if (result.outcome.energy_j) metrics.specific_resistance = SpecificResistance(*result.outcome.energy_j, result.outcome.mass_kg, metrics.distance_m);
   metrics.timing_jitter_s = result.outcome.timing_jitter_s;

@@ -330,9 +330,10 @@ Result<std::optional<Trace>> ServerStore::LoadTrace(std::int64_t trial_id) {
   if (!query.ok()) return query.status();
   return detail::QueryOne(*query, [trial_id](const Statement& row) -> Result<Trace> {
     Trace trace{row.Double(0), row.Doubles(1), row.Doubles(2), row.Doubles(3), row.Doubles(4)};
-    // An IMU trial's trace has no heights.
-    if ((!trace.z_m.empty() && trace.z_m.size() != trace.t_s.size()) || trace.x_m.size() != trace.t_s.size() ||
-        trace.y_m.size() != trace.t_s.size())
+    // An IMU trial's trace has no heights, and one without motion capture no track either.
+    const bool tracked = !trace.x_m.empty() || !trace.y_m.empty();
+    if ((!trace.z_m.empty() && trace.z_m.size() != trace.t_s.size()) ||
+        (tracked && (trace.x_m.size() != trace.t_s.size() || trace.y_m.size() != trace.t_s.size())))
       return Status::Corruption("trial " + std::to_string(trial_id) + ": its stored trace vectors differ in length");
     return trace;
   });

@@ -5,9 +5,11 @@ a study whose cost.height_source is imu. Each stored trial says so, holds no hei
 world-vertical acceleration at 500 Hz on the trial's clock: filtered with a triangle of half-width h it
 is the second difference (z(t+h) - 2 z(t) + z(t-h)) / h^2 of the emulator's noise-free record of the
 body height, which checks the rotation, the gravity removal and the time base at once. Each trial's speed
-source is odometry. Then the same robot in operator mode with trace.speed_source operator: the agent says
-when to mark the floor, the operator accepts the trial and types the distance between the marks, and the
-trial's speed is that distance over duration - settle_s, stored with speed source operator."""
+source is odometry. Then the same robot with no pose source at all (mocap.backend none), in operator mode
+with trace.speed_source operator: the IMU's attitude gives the safety limits, the agent says when to mark
+the floor, the operator accepts the trial and types the distance between the marks, and the trial is stored
+with the IMU's acceleration, no track, and the speed that distance over duration - settle_s (speed source
+operator); its trace and plot show what it has."""
 
 import bisect
 import math
@@ -104,12 +106,12 @@ PROMPTS = [("[Enter] run, s skip, q quit: ", "\n"), ("[Enter] accept, r <reason>
 
 
 def run_operator_trial(cluster, emulator_args):
-    """One trial in operator mode whose speed the operator measures on the floor."""
+    """One trial of a robot without motion capture in operator mode, whose speed the operator measures."""
     study = robot_study("imu-floor", 1, DURATION_S)
     study["cost"]["height_source"] = "imu"
     cluster.create_study(study)
     emulator = cluster._spawn("emulator-floor", [cluster.binary("sim-agent/gaitopt-sim"), "emulate", *emulator_args])
-    config = write_robot_config(cluster, "robot-floor.json", {"backend": "ros2-odometry", "topic": "odom"},
+    config = write_robot_config(cluster, "robot-floor.json", {"backend": "none"},
                                 change=lambda c: (c.update({"imu": {"backend": "ros2-imu", "topic": "imu/data",
                                                                     "rate_hz": IMU_RATE_HZ}}),
                                                   c["trace"].update({"speed_source": "operator"})))
@@ -149,6 +151,19 @@ def run_operator_trial(cluster, emulator_args):
     print(f"operator trial: speed source {source}, distance {distance} m, speed {speed:.4f} m/s")
     assert source == "operator" and distance == 1.5, (source, distance)
     assert abs(speed - 1.5 / (DURATION_S - settle_s)) < 1e-12, (speed, settle_s)
+    assert "check mocap.topic ok: none configured" in log, log[-3000:]
+    assert "standing (IMU) at pitch" in log, log[-3000:]
+    (trial_id, samples, x_bytes, z_bytes, imu_samples), = cluster.query(
+        "SELECT t.id, tr.samples, length(tr.x_m), length(tr.z_m), it.samples FROM trials t "
+        "JOIN traces tr ON tr.trial_id = t.id JOIN imu_traces it ON it.trial_id = t.id "
+        "JOIN studies s ON s.id = t.study_id WHERE s.name = 'imu-floor' AND t.state = 'completed'")
+    assert samples == round(DURATION_S * 100) and x_bytes == 0 and z_bytes == 0, (samples, x_bytes, z_bytes)
+    assert imu_samples == round(DURATION_S * IMU_RATE_HZ), imu_samples
+    csv = cluster.cli("trace", str(trial_id)).stdout.splitlines()
+    assert csv[0] == "t_s,z_m,x_m,y_m" and csv[2] == "0.01,,,", csv[:3]
+    svg = os.path.join(cluster.dir, "blind-trace.svg")
+    cluster.cli("plot", "trace", str(trial_id), "-o", svg)
+    assert "vertical acceleration, IMU" in open(svg).read()
 
 
 if __name__ == "__main__":

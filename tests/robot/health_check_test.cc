@@ -188,6 +188,18 @@ TEST(HealthCheck, AConfiguredImuMustPublishOrientedReadingsAtItsRate) {
   EXPECT_NE(Find(report, "imu.topic").detail.find("rt/imu/data: no publisher matched"), std::string::npos);
 }
 
+TEST(HealthCheck, WithoutMotionCaptureThereIsNoPoseToCheck) {
+  RobotConfig config = Config();
+  config.mocap.backend = MocapBackend::kNone;
+  DriverObservation seen = Healthy();
+  seen.mocap_replay = true;  // CheckDrivers' reading without a MocapSource
+  seen.mocap = {};
+  seen.mocap_messages = seen.mocap_frames = seen.mocap_tracked = 0;
+  HealthReport report = EvaluateDrivers(seen, config);
+  EXPECT_TRUE(report.ok()) << report.Format();
+  EXPECT_NE(Find(report, "mocap.topic").detail.find("safety.corridor is not enforced"), std::string::npos);
+}
+
 TEST(HealthCheck, CsvReplayHasNoLiveMocapToCheck) {
   RobotConfig config = Config();
   config.mocap.backend = MocapBackend::kCsv;

@@ -108,5 +108,18 @@ TEST(BuildImuTrace, UnusableReadingsAreMissingAndGapsFailByName) {
   EXPECT_NE(imu.message().find("the IMU sent no reading during the 2 s gait"), std::string::npos) << imu.message();
 }
 
+TEST(MeanAttitude, AveragesTheStandingReadingsAndFailsWithoutAny) {
+  std::vector<ImuReading> readings = Readings(2.0);  // pitch 0.2 sin(w t + 0.3), roll 0.05, yaw 0.7
+  Result<Attitude> standing = MeanAttitude(readings, kStart, kStart + 1.0);  // three whole periods
+  ASSERT_TRUE(standing.ok()) << standing.message();
+  EXPECT_NEAR(standing->pitch_rad, 0.0, 2e-3);
+  EXPECT_NEAR(standing->roll_rad, 0.05, 2e-3);
+  EXPECT_NEAR(standing->yaw_rad, 0.7, 2e-3);
+  Result<Attitude> none = MeanAttitude(readings, kStart + 10.0, kStart + 10.5);
+  ASSERT_FALSE(none.ok());
+  EXPECT_NE(none.message().find("the IMU sent no reading while the robot stood (0.500 s before the gait)"),
+            std::string::npos) << none.message();
+}
+
 }  // namespace
 }  // namespace gaitopt::robot

@@ -88,6 +88,16 @@ TEST(RobotConfig, EnergyIsMechanicalUnlessABatteryTopicIsConfigured) {
   EXPECT_TRUE(ParseRobotConfig(With(R"("trace": {"speed_source": "operator"})"))->trace.operator_speed);
   EXPECT_NE(ErrorOf(With(R"("trace": {"speed_source": "tape"})")).find("trace.speed_source must be \"track\" or \"operator\""),
             std::string::npos);
+  // No pose at all: only with the IMU for the heights and the operator for the speed.
+  EXPECT_NE(ErrorOf(With(R"("mocap": {"backend": "none"})")).find("mocap.backend \"none\" needs imu.backend \"ros2-imu\""),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(With(R"("mocap": {"backend": "none"}, "imu": {"backend": "ros2-imu"})")).find("trace.speed_source \"operator\""),
+            std::string::npos);
+  Result<RobotConfig> blind = ParseRobotConfig(
+      With(R"("mocap": {"backend": "none"}, "imu": {"backend": "ros2-imu"}, "trace": {"speed_source": "operator"})"));
+  ASSERT_TRUE(blind.ok()) << blind.message();
+  EXPECT_EQ(blind->mocap.backend, MocapBackend::kNone);
+  EXPECT_EQ(blind->mocap.topic, "");
   // The IMU: none by default; ros2-imu reads sensor_msgs/Imu at the rate the server accepts.
   EXPECT_EQ(ParseRobotConfig(kMinimal)->imu.backend, ImuBackend::kNone);
   Result<RobotConfig> with_imu =

@@ -61,6 +61,9 @@ TEST(SafetyMonitor, PitchAndRollAreJudgedFromTheStandingAttitude) {
   EXPECT_TRUE(Mentions(monitor.CheckPose(Frame(0, 0, 0.75)), "safety.max_pitch_rad 0.5"));
   EXPECT_TRUE(Mentions(monitor.CheckPose(Frame(0, 0, -0.35)), "pitch -0.550 rad"));
   EXPECT_TRUE(Mentions(monitor.CheckPose(Frame(0, 0, 0.2, 0.35)), "safety.max_roll_rad 0.3"));
+  // An attitude without a position (an IMU's): the same limits, no corridor.
+  EXPECT_FALSE(monitor.CheckAttitude(AttitudeOf(Frame(50, 50, 0.65))));
+  EXPECT_TRUE(Mentions(monitor.CheckAttitude(AttitudeOf(Frame(0, 0, 0.75))), "safety.max_pitch_rad 0.5"));
 }
 
 TEST(SafetyMonitor, MotionCaptureAndJointFeedbackLostAfterTheirTimeouts) {
@@ -73,6 +76,9 @@ TEST(SafetyMonitor, MotionCaptureAndJointFeedbackLostAfterTheirTimeouts) {
   EXPECT_TRUE(Mentions(monitor.CheckMocapFresh(1.0, -1.0), "motion capture lost"));
   EXPECT_FALSE(monitor.CheckJointsFresh(1.0, 0.96));
   EXPECT_TRUE(Mentions(monitor.CheckJointsFresh(1.0, 0.9), "joint feedback lost"));
+  EXPECT_FALSE(monitor.CheckImuFresh(1.0, 0.95));
+  EXPECT_TRUE(Mentions(monitor.CheckImuFresh(1.2, 1.05), "IMU lost: no reading for 0.150 s (safety.mocap_timeout_s 0.1)"));
+  EXPECT_TRUE(Mentions(monitor.CheckImuFresh(1.0, -1.0), "IMU lost: no reading yet"));
 }
 
 TEST(SafetyMonitor, FollowingErrorMustPersistBeforeItStops) {

@@ -712,6 +712,33 @@ TEST_F(SchedulerTest, AnOperatorsDistanceIsTheSpeedOverTheScoredTimeAndIsStoredW
   EXPECT_FALSE(Stored(second.id).metrics->operator_distance_m.has_value());
 }
 
+// A robot without motion capture: the IMU's acceleration, the trial's clock, no track, the operator's distance.
+TEST_F(SchedulerTest, AnImuTrialWithoutATrackIsScoredFromTheOperatorsDistance) {
+  MustCreate(RandomStudyJson("blind", 5, R"(, "cost": {"height_source": "imu"})"));
+  const StudyConfig& config = *scheduler_->FindConfig("blind");
+  const TrialRow trial = MustRun("robot-1", "blind", 1);
+  TrialResult result = FromImu(Completed(trial, "blind"), config, trial.parameters);
+  const Result<GaitMetrics> tracked = ScoreImuTrial(result.outcome.trace, result.outcome.imu,
+                                                    config.GaitAt(trial.parameters).frequency_hz, config.cost);
+  ASSERT_TRUE(tracked.ok()) << tracked.message();
+  result.outcome.trace.x_m.clear();
+  result.outcome.trace.y_m.clear();
+  // Without the operator's distance a trial without a track is one of the wrong length.
+  ExpectRejected(trial, result, "trace vectors t_s, x_m, y_m differ in length");
+  result.outcome.speed_source = "operator";
+  result.outcome.operator_distance_m = 3.0;
+  const ResultDecision decision = scheduler_->SubmitResult(result, kStart_ms + 11'000);
+  ASSERT_TRUE(decision.accepted) << decision.reason;
+  const TrialRow stored = Stored(trial.id);
+  EXPECT_DOUBLE_EQ(stored.metrics->harmonic_score, tracked->harmonic_score);
+  EXPECT_DOUBLE_EQ(stored.metrics->speed_mps, 3.0 / (config.trial.duration_s - config.cost.settle_s));
+  EXPECT_EQ(stored.metrics->distance_m, 3.0);  // what specific resistance divides by
+  Result<std::optional<Trace>> trace = store_->LoadTrace(trial.id);
+  ASSERT_TRUE(trace.ok() && trace->has_value());
+  EXPECT_TRUE((*trace)->x_m.empty() && (*trace)->z_m.empty());
+  EXPECT_EQ((*trace)->t_s.size(), result.outcome.trace.t_s.size());
+}
+
 TEST_F(SchedulerTest, SpeedSourcesAndOperatorDistancesThatDoNotFitAreRefusedByName) {
   MustCreate(RandomStudyJson("floor", 5));
   const TrialRow trial = MustRun("robot-1", "floor", 1);
