@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "robot-agent/trace_builder.h"
+
 namespace gaitopt::robot {
 
 Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const ImuWindow& window) {
@@ -26,33 +28,21 @@ Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const Im
     std::snprintf(text, sizeof text, "the IMU sent no reading during the %.3g s gait", window.duration_s);
     return Status::InvalidArgument(text);
   }
+  std::vector<double> times;
+  times.reserve(points.size());
+  for (const Point& p : points) times.push_back(p.t_s);
+  Result<std::vector<GridBracket>> grid =
+      BracketGrid(times, samples, window.sample_rate_hz, window.max_gap_s, "IMU", "imu.max_gap_s");
+  if (!grid.ok()) return grid.status();
   ImuTrace imu;
   imu.sample_rate_hz = window.sample_rate_hz;
   imu.t_s.reserve(static_cast<std::size_t>(samples));
   imu.accel_z_mps2.reserve(static_cast<std::size_t>(samples));
-  std::size_t next = 0;  // the first reading after the grid time
   for (long k = 0; k < samples; ++k) {
-    const double t_s = static_cast<double>(k) / window.sample_rate_hz;
-    while (next < points.size() && points[next].t_s <= t_s) ++next;
-    const bool has_before = next > 0, has_after = next < points.size();
-    const double gap_from = has_before ? points[next - 1].t_s : 0.0;
-    const double gap_to = has_after ? points[next].t_s : last_t_s;
-    const bool exact = has_before && points[next - 1].t_s == t_s;
-    if (!exact && gap_to - gap_from > window.max_gap_s) {
-      std::snprintf(text, sizeof text, "IMU gap of %.3f s at t = %.3f s (imu.max_gap_s %.3g)", gap_to - gap_from,
-                    gap_from, window.max_gap_s);
-      return Status::InvalidArgument(text);
-    }
-    double accel_z;
-    if (!has_before) accel_z = points[next].accel_z;
-    else if (!has_after || exact) accel_z = points[next - 1].accel_z;
-    else {
-      const Point& a = points[next - 1];
-      const Point& b = points[next];
-      accel_z = b.t_s > a.t_s ? a.accel_z + (t_s - a.t_s) / (b.t_s - a.t_s) * (b.accel_z - a.accel_z) : a.accel_z;
-    }
-    imu.t_s.push_back(t_s);
-    imu.accel_z_mps2.push_back(accel_z);
+    const GridBracket& at = (*grid)[static_cast<std::size_t>(k)];
+    const double a = points[at.before].accel_z, b = points[at.after].accel_z;
+    imu.t_s.push_back(static_cast<double>(k) / window.sample_rate_hz);
+    imu.accel_z_mps2.push_back(a + at.weight * (b - a));
   }
   return imu;
 }

@@ -17,12 +17,6 @@ struct Point {
   double t_s, x_m, y_m, z_m;
 };
 
-Point Interpolate(const Point& a, const Point& b, double t_s) {
-  if (b.t_s <= a.t_s) return a;
-  const double w = (t_s - a.t_s) / (b.t_s - a.t_s);
-  return {t_s, a.x_m + w * (b.x_m - a.x_m), a.y_m + w * (b.y_m - a.y_m), a.z_m + w * (b.z_m - a.z_m)};
-}
-
 }  // namespace
 
 Attitude AttitudeOf(double qx, double qy, double qz, double qw) {
@@ -62,6 +56,41 @@ Result<StandingReference> MeasureStanding(const std::vector<MocapSample>& frames
   return ref;
 }
 
+Result<std::vector<GridBracket>> BracketGrid(const std::vector<double>& times_s, long samples, double rate_hz,
+                                             double max_gap_s, const char* source, const char* limit) {
+  std::vector<GridBracket> grid;
+  grid.reserve(static_cast<std::size_t>(std::max(samples, 0L)));
+  const double last_t_s = static_cast<double>(samples - 1) / rate_hz;
+  std::size_t next = 0;  // the first sample after the grid time
+  for (long k = 0; k < samples; ++k) {
+    const double t_s = static_cast<double>(k) / rate_hz;
+    while (next < times_s.size() && times_s[next] <= t_s) ++next;
+    // The bracket around t_s; an open edge counts from the window's edge.
+    const bool has_before = next > 0, has_after = next < times_s.size();
+    const double gap_from = has_before ? times_s[next - 1] : 0.0;
+    const double gap_to = has_after ? times_s[next] : last_t_s;
+    const bool exact = has_before && times_s[next - 1] == t_s;
+    if (!exact && gap_to - gap_from > max_gap_s) {
+      char text[200];
+      std::snprintf(text, sizeof text, "%s gap of %.3f s at t = %.3f s (%s %.3g)", source, gap_to - gap_from, gap_from,
+                    limit, max_gap_s);
+      return Status::InvalidArgument(text);
+    }
+    GridBracket at;
+    if (!has_before) {
+      at.before = at.after = next;
+    } else if (!has_after || exact || !(times_s[next] > times_s[next - 1])) {
+      at.before = at.after = next - 1;
+    } else {
+      at.before = next - 1;
+      at.after = next;
+      at.weight = (t_s - times_s[next - 1]) / (times_s[next] - times_s[next - 1]);
+    }
+    grid.push_back(at);
+  }
+  return grid;
+}
+
 Result<Trace> ClockOnlyTrace(const TraceWindow& window) {
   const long samples = std::lround(window.duration_s * window.sample_rate_hz);
   if (!(window.sample_rate_hz > 0.0) || samples < 1) return Status::InvalidArgument("trace window holds no samples");
@@ -84,25 +113,25 @@ Result<Trace> BuildTrace(std::vector<MocapSample> frames, const StandingReferenc
   if (points.empty() || points.back().t_s < 0.0 || points.front().t_s > last_t_s)
     return Status::InvalidArgument(Format("motion capture tracked the body at no time of the %.3g s gait", window.duration_s, 0, 0));
 
+  std::vector<double> times;
+  times.reserve(points.size());
+  for (const Point& p : points) times.push_back(p.t_s);
+  Result<std::vector<GridBracket>> grid =
+      BracketGrid(times, samples, window.sample_rate_hz, window.max_gap_s, "motion capture", "max_gap_s");
+  if (!grid.ok()) return grid.status();
   Trace trace;
   trace.sample_rate_hz = window.sample_rate_hz;
   const double c = std::cos(standing.attitude.yaw_rad), s = std::sin(standing.attitude.yaw_rad);
-  std::size_t next = 0;  // first point with t_s > the grid time
   for (long k = 0; k < samples; ++k) {
     const double t_s = static_cast<double>(k) / window.sample_rate_hz;
-    while (next < points.size() && points[next].t_s <= t_s) ++next;
-    // The bracket [before, after] around t_s; an open edge counts from the window's edge.
-    const bool has_before = next > 0, has_after = next < points.size();
-    const double gap_from = has_before ? points[next - 1].t_s : 0.0;
-    const double gap_to = has_after ? points[next].t_s : last_t_s;
-    const bool exact = has_before && points[next - 1].t_s == t_s;
-    if (!exact && gap_to - gap_from > window.max_gap_s)
-      return Status::InvalidArgument(Format("motion capture gap of %.3f s at t = %.3f s (max_gap_s %.3g)", gap_to - gap_from,
-                                  gap_from, window.max_gap_s));
-    Point p = !has_before ? points[next] : !has_after ? points[next - 1] : Interpolate(points[next - 1], points[next], t_s);
-    const double dx = p.x_m - standing.x_m, dy = p.y_m - standing.y_m;
+    const GridBracket& at = (*grid)[static_cast<std::size_t>(k)];
+    const Point& a = points[at.before];
+    const Point& b = points[at.after];
+    const double w = at.weight;
+    const double x = a.x_m + w * (b.x_m - a.x_m), y = a.y_m + w * (b.y_m - a.y_m), z = a.z_m + w * (b.z_m - a.z_m);
+    const double dx = x - standing.x_m, dy = y - standing.y_m;
     trace.t_s.push_back(t_s);
-    trace.z_m.push_back(p.z_m - standing.ground_z_m);
+    trace.z_m.push_back(z - standing.ground_z_m);
     trace.x_m.push_back(c * dx + s * dy);   // along the standing heading
     trace.y_m.push_back(-s * dx + c * dy);  // to its left
   }

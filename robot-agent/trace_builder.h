@@ -41,6 +41,17 @@ struct TraceWindow {
 Result<Trace> BuildTrace(std::vector<MocapSample> frames, const StandingReference& standing,
                          const TraceWindow& window);
 
+// Where each grid time t_k = k / rate_hz (k = 0 .. samples - 1) falls among sample times (sorted, not
+// empty): its value is (1 - weight) v[before] + weight v[after]; before the first or after the last sample
+// it is that sample's. Fails with "<source> gap of G s at t = T s (<limit> L)" when two samples around a
+// grid point, or the window's edge and the first or last sample, are further apart than max_gap_s.
+struct GridBracket {
+  std::size_t before = 0, after = 0;
+  double weight = 0.0;
+};
+Result<std::vector<GridBracket>> BracketGrid(const std::vector<double>& times_s, long samples, double rate_hz,
+                                             double max_gap_s, const char* source, const char* limit);
+
 // The trace of a robot without motion capture (mocap.backend none): the same grid t_k, with no heights
 // and no track.
 Result<Trace> ClockOnlyTrace(const TraceWindow& window);

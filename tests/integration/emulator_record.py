@@ -57,6 +57,15 @@ def load_record(path):
     return rows
 
 
+def column_at(record, times, t_unix, column):
+    """The record's column (1 x_m, 2 z_m, 3 pitch_rad, 4 the motor energy) at t_unix, interpolated linearly;
+    fails when the record does not cover t_unix."""
+    k = bisect.bisect(times, t_unix)
+    assert 0 < k < len(record), f"the record does not cover {t_unix}"
+    a, b = record[k - 1], record[k]
+    return a[column] + (b[column] - a[column]) * (t_unix - a[0]) / (b[0] - a[0])
+
+
 def record_at(record, times, t_unix):
     k = bisect.bisect(times, t_unix)
     if k == 0 or k >= len(record):

@@ -4,11 +4,10 @@ ros2-battery integrates -voltage * current over each gait, and the server stores
 energy_j with energy_source "battery". It matches the motor energy the emulator's record books over the
 same window. A robot whose battery topic nobody publishes fails its health check by name."""
 
-import bisect
 import os
 import signal
 
-from emulator_record import load_record, robot_study, write_robot_config
+from emulator_record import column_at, load_record, robot_study, write_robot_config
 from harness import run
 
 BUDGET = 2
@@ -16,10 +15,7 @@ DURATION_S = 4.0
 
 
 def energy_at(record, times, t_unix):
-    k = bisect.bisect(times, t_unix)
-    assert 0 < k < len(record), f"the record does not cover {t_unix}"
-    a, b = record[k - 1], record[k]
-    return a[4] + (b[4] - a[4]) * (t_unix - a[0]) / (b[0] - a[0])
+    return column_at(record, times, t_unix, 4)
 
 
 def main(cluster):

@@ -11,7 +11,6 @@ the floor, the operator accepts the trial and types the distance between the mar
 with the IMU's acceleration, no track, and the speed that distance over duration - settle_s (speed source
 operator); its trace and plot show what it has."""
 
-import bisect
 import math
 import os
 import re
@@ -20,7 +19,7 @@ import struct
 import subprocess
 import time
 
-from emulator_record import load_record, robot_study, write_robot_config
+from emulator_record import column_at, load_record, robot_study, write_robot_config
 from harness import run
 
 BUDGET = 2
@@ -30,10 +29,7 @@ H_S = 0.04  # the triangle's half-width
 
 
 def height_at(record, times, t_unix):
-    k = bisect.bisect(times, t_unix)
-    assert 0 < k < len(record), f"the record does not cover {t_unix}"
-    a, b = record[k - 1], record[k]
-    return a[2] + (b[2] - a[2]) * (t_unix - a[0]) / (b[0] - a[0])
+    return column_at(record, times, t_unix, 2)
 
 
 def main(cluster):
