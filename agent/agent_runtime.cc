@@ -45,6 +45,9 @@ Result<TrialRequest> ToRequest(const wire::TrialAssignmentMsg& assignment) {
   if (!(assignment.settle_s >= 0.0 && assignment.settle_s < assignment.duration_s))
     return Status::InvalidArgument("assignment settle_s must be in [0, duration_s)");
   request.settle_s = assignment.settle_s;
+  request.height_source = assignment.height_source.empty() ? "mocap" : assignment.height_source;
+  if (!IsHeightSource(request.height_source))
+    return Status::InvalidArgument("assignment height_source '" + request.height_source.substr(0, 64) + "' is not mocap or imu");
   return request;
 }
 
@@ -171,9 +174,15 @@ storage::OutboxEntry AgentRuntime::RunAssignment(const wire::TrialAssignmentMsg&
   entry.study = assignment.study;
   entry.lease_token = assignment.lease_token;
   Result<TrialRequest> request = ToRequest(assignment);
+  Status can_run = request.ok() ? body_->CanRun(*request) : Status::Ok();
   if (!request.ok()) {
     entry.outcome.kind = OutcomeKind::kFailed;
     entry.outcome.reason = request.message();
+  } else if (!can_run.ok()) {
+    // Not the gait's fault: the trial goes back to the study for another agent, and this one leaves.
+    entry.outcome.kind = OutcomeKind::kAborted;
+    entry.outcome.reason = "this agent cannot run the study's trials: " + can_run.message();
+    cannot_run_ = can_run;
   } else {
     spdlog::info("trial {}: duty {:.4g}, sweep {:.4g} rad, offset {:.4g} rad at {:.3g} Hz for {:.4g} s",
                  assignment.trial_id, assignment.duty, assignment.sweep_rad, assignment.offset_rad,
@@ -287,6 +296,8 @@ Result<AgentSummary> AgentRuntime::Run(const std::atomic<bool>& stop) {
       spdlog::warn("{}", delivered.message());
       break;
     }
+    if (!cannot_run_.ok())
+      return Status::InvalidArgument("cannot run the trials of study '" + options_.study + "': " + cannot_run_.message());
     request_seq = std::max(request_seq + 1, static_cast<std::uint64_t>(NowUnixMs()));
   }
   Announce(wire::AgentState::kStopping, 0);

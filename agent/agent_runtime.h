@@ -90,6 +90,7 @@ class AgentRuntime {
   wire::Reader<wire::ResultAckMsg> ack_reader_;
   wire::WaitSet assignment_waitset_;
   wire::WaitSet ack_waitset_;
+  Status cannot_run_ = Status::Ok();  // set when the body cannot run the study's trials (Body::CanRun)
 };
 
 // "<kind>-<host>-<pid>".

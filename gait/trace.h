@@ -30,6 +30,9 @@ struct TrialRequest {
   // The study's cost.settle_s: the speed is measured from this time of the gait to its end (where an
   // operator marks the floor, speed source "operator"). 0 from a server that does not send it.
   double settle_s = 0.0;
+  // The study's cost.height_source: what the trial's heights must come from (kHeightSources). "mocap"
+  // from a server that does not send it.
+  std::string height_source = "mocap";
 };
 
 // An on-board IMU's reading of the body's vertical acceleration (gait/imu.h: world frame, gravity

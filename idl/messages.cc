@@ -136,6 +136,7 @@ struct Wire<TrialAssignmentMsg> {
     c->parameter_names = Borrow(m.parameter_names, scratch);
     c->parameter_values = Borrow(m.parameter_values);
     c->settle_s = m.settle_s;
+    c->height_source = Borrow(m.height_source);
   }
   static TrialAssignmentMsg FromWire(const C& c) {
     TrialAssignmentMsg m;
@@ -157,6 +158,7 @@ struct Wire<TrialAssignmentMsg> {
     m.parameter_names = Copy(c.parameter_names);
     m.parameter_values = Copy(c.parameter_values);
     m.settle_s = c.settle_s;
+    m.height_source = Copy(c.height_source);
     return m;
   }
 };

@@ -70,6 +70,7 @@ struct TrialAssignmentMsg {
   std::vector<std::string> parameter_names;
   std::vector<double> parameter_values;
   double settle_s = 0.0;  // the study's cost.settle_s
+  std::string height_source;  // the study's cost.height_source
 };
 
 using TrialResultMsg = TrialResult;  // gait/trace.h: one description of a result

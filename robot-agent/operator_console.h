@@ -77,6 +77,7 @@ class OperatorBody : public agent::Body {
   OperatorBody(agent::Body* inner, OperatorConsole* console, std::atomic<bool>* quit, bool ask_distance = false)
       : inner_(inner), console_(console), quit_(quit), ask_distance_(ask_distance) {}
   TrialOutcome RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) override;
+  Status CanRun(const TrialRequest& request) const override { return inner_->CanRun(request); }
 
  private:
   agent::Body* inner_;

@@ -271,7 +271,7 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
     outcome.reason = trace.message();
     return outcome;
   }
-  if (imu_ != nullptr) {
+  if (request_.height_source == "imu") {
     Result<ImuTrace> imu = BuildImuTrace(imu_readings_, {gait_start_unix_s, request_.duration_s, config_.imu.rate_hz,
                                                          config_.imu.max_gap_s});
     if (!imu.ok()) {
@@ -305,6 +305,16 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
 }
 
 }  // namespace
+
+Status RobotBody::CanRun(const TrialRequest& request) const {
+  if (request.height_source == "imu" && imu_ == nullptr)
+    return Status::InvalidArgument("the study scores S from an IMU (cost.height_source imu), and this robot has none "
+                                   "(imu.backend none in its config)");
+  if (request.height_source != "imu" && mocap_ == nullptr)
+    return Status::InvalidArgument("the study scores S from motion-capture heights (cost.height_source mocap), and this "
+                                   "robot has no motion capture (mocap.backend none in its config)");
+  return Status::Ok();
+}
 
 TrialOutcome RobotBody::RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) {
   TrialRun run(config_, *motors_, mocap_, battery_, imu_, request, stop);

@@ -5,9 +5,10 @@
 // the legs from where they are to the nearest stand and reports the trial failed (safety) or aborted
 // (interrupted) with the reason. A completed trial's trace is built from the frames captured during the
 // gait (trace_builder.h), and its loop jitter (RMS wake-up lateness), its energy with its source
-// (battery or joint-mechanical) and the share of its ticks with stale feedback go with the result. With an
-// IMU (imu.backend ros2-imu) the trial's heights are left out and its IMU's vertical acceleration over the
-// gait goes instead (height_source "imu", imu_source.h); the planar track still comes from the MocapSource.
+// (battery or joint-mechanical) and the share of its ticks with stale feedback go with the result. In a
+// study scored from an IMU (request.height_source "imu") the trial's heights are left out and its IMU's
+// vertical acceleration over the gait goes instead (imu_source.h); the planar track still comes from the
+// MocapSource.
 // Without one (mocap.backend none) the IMU's attitude stands in for the pose in the safety limits and the
 // standing attitude, and the trace holds the trial's clock only: the operator measures the speed.
 #pragma once
@@ -32,6 +33,8 @@ class RobotBody : public agent::Body {
             ImuSource* imu = nullptr)
       : config_(config), motors_(motors), mocap_(mocap), battery_(battery), imu_(imu) {}
   TrialOutcome RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) override;
+  // An IMU study needs the IMU; a motion-capture study needs motion capture (a robot with both runs both).
+  Status CanRun(const TrialRequest& request) const override;
 
  private:
   RobotConfig config_;

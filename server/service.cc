@@ -299,6 +299,7 @@ wire::TrialAssignmentMsg Service::Assignment(const wire::WorkRequestMsg& request
     assignment.parameter_names = config.ParameterNames();
     assignment.parameter_values = trial.parameters;
     assignment.settle_s = config.cost.settle_s;
+    assignment.height_source = config.cost.height_source;
   }
   return assignment;
 }

@@ -21,6 +21,15 @@ SimBody::SimBody(const ModelParams& params, double pace, std::optional<RealityGa
   if (gap) gap_.emplace(*gap);
 }
 
+Status SimBody::CanRun(const TrialRequest& request) const {
+  if (request.height_source == "imu" && !imu_)
+    return Status::InvalidArgument("the study scores S from an IMU (cost.height_source imu): run gaitopt-sim with --imu-rate");
+  if (request.height_source != "imu" && imu_)
+    return Status::InvalidArgument("the study scores S from motion-capture heights (cost.height_source mocap): run "
+                                   "gaitopt-sim without --imu-rate");
+  return Status::Ok();
+}
+
 TrialOutcome SimBody::RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) {
   TrialOutcome outcome;
   const TrialSpec spec{request.gait, request.duration_s, request.sample_rate_hz};

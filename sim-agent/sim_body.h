@@ -31,6 +31,9 @@ class SimBody : public agent::Body {
   SimBody(const ModelParams& params, double pace, std::optional<RealityGapOptions> gap = std::nullopt,
           std::optional<SimImu> imu = std::nullopt);
   TrialOutcome RunTrial(const TrialRequest& request, const std::atomic<bool>& stop) override;
+  // With an IMU it reports IMU trials only, and without one motion-capture trials only: the study's
+  // cost.height_source must be the one it reports.
+  Status CanRun(const TrialRequest& request) const override;
 
   // The reality gap's state (its motors' temperature), or null without one.
   const RealityGap* reality_gap() const { return gap_ ? &*gap_ : nullptr; }

@@ -1,8 +1,9 @@
 """A study scored from an IMU (cost.height_source "imu"): simulation agents run with --imu-rate 500 report
 each trial as a robot without motion capture does (the planar track, no heights, and a simulated
 on-board IMU's vertical acceleration). The server scores S from the acceleration, stores it with the
-trial and its source, and the command line shows both. A motion-capture agent's result for the same
-study is refused by name and changes nothing."""
+trial and its source, and the command line shows both. A motion-capture agent hands its first trial back
+unrun and leaves the study, naming the source it lacks (the server's refusal of a result from the other
+source is SchedulerTest.AStudyRefusesATrialWhoseHeightSourceIsNotItsOwn)."""
 
 import math
 import os
@@ -16,13 +17,14 @@ def main(cluster):
     study["cost"]["height_source"] = "imu"
     cluster.create_study(study)
 
-    # A motion-capture agent first: its one result is refused, naming both sources.
-    mocap = cluster.start_sim("imu", "sim-mocap", extra=["--max-trials", "1"])
-    cluster.wait_for(lambda: cluster.query("SELECT COUNT(*) FROM events WHERE kind = 'result_rejected'")[0][0] >= 1, 60,
-                     "the motion-capture result refused")
-    detail = cluster.query("SELECT detail FROM events WHERE kind = 'result_rejected'")[0][0]
-    assert "the trial's height source is mocap, the study's cost.height_source is imu" in detail, detail
-    assert mocap.wait(timeout=30) == 0, "the refused agent did not stop after its one trial"
+    # A motion-capture agent first: it learns the study's source from its first assignment, hands the trial
+    # back unrun and leaves.
+    mocap = cluster.start_sim("imu", "sim-mocap")
+    assert mocap.wait(timeout=60) == 1, "a motion-capture agent stayed on an IMU study"
+    log = cluster.log("sim-mocap")
+    assert "the study scores S from an IMU (cost.height_source imu): run gaitopt-sim with --imu-rate" in log, log[-2000:]
+    states = cluster.query("SELECT t.state, t.reason FROM trials t JOIN studies s ON s.id = t.study_id WHERE s.name = 'imu'")
+    assert len(states) == 1 and states[0][0] == "abandoned" and "cannot run the study's trials" in states[0][1], states
     assert cluster.study_progress("imu")["completed"] == 0
 
     sims = [cluster.start_sim("imu", f"sim-imu-{n}", extra=["--imu-rate", "500"]) for n in (1, 2)]

@@ -138,6 +138,15 @@ def run_operator_trial(cluster, emulator_args):
     assert cluster.study_progress("imu-floor")["completed"] == 1, f"no completed operator trial: {log_path}"
     robot.stdin.close()
     assert robot.wait(timeout=30) == 0, "gaitopt-robot did not exit cleanly when the study completed"
+    # The same robot on a study scored from motion capture: it hands the trial back unrun and leaves.
+    cluster.create_study(robot_study("mocap-floor", 1, DURATION_S))
+    wrong = subprocess.run([a if a != "imu-floor" else "mocap-floor" for a in argv], stdin=subprocess.DEVNULL,
+                           capture_output=True, text=True, env=cluster.env, timeout=90, cwd=cluster.dir)
+    assert wrong.returncode == 1 and "this robot has no motion capture (mocap.backend none" in wrong.stderr, \
+        wrong.stderr[-3000:]
+    (state, reason), = cluster.query("SELECT t.state, t.reason FROM trials t JOIN studies s ON s.id = t.study_id "
+                                     "WHERE s.name = 'mocap-floor'")
+    assert state == "abandoned" and "cannot run the study's trials" in reason, (state, reason)
     cluster.kill(emulator, signal.SIGTERM)
     log = cluster.log("robot-floor")
     assert log.count("MARK the floor under the body centre now") >= 2, log[-3000:]

@@ -187,6 +187,19 @@ TEST(RealityGap, MotionCaptureAddsMillimetreNoiseAt100HzReadAtTheStudyRate) {
   }
 }
 
+TEST(SimBody, RunsTheTrialsOfStudiesScoredFromTheSourceItReports) {
+  TrialRequest request;
+  request.height_source = "mocap";
+  const SimBody capture(ModelParams{}, 0.0);
+  const SimBody imu(ModelParams{}, 0.0, std::nullopt, SimImu{});
+  EXPECT_TRUE(capture.CanRun(request).ok());
+  EXPECT_NE(imu.CanRun(request).message().find("run gaitopt-sim without --imu-rate"), std::string::npos);
+  request.height_source = "imu";
+  EXPECT_TRUE(imu.CanRun(request).ok());
+  EXPECT_NE(capture.CanRun(request).message().find("cost.height_source imu): run gaitopt-sim with --imu-rate"),
+            std::string::npos);
+}
+
 TEST(SimBody, WithTheRealityGapTrialsAreSeededAndTheMotorsHeat) {
   auto run = [](std::uint64_t seed, std::vector<TrialOutcome>* outcomes) {
     RealityGapOptions options;
