@@ -296,11 +296,12 @@ Result<AgentSummary> AgentRuntime::Run(const std::atomic<bool>& stop) {
       spdlog::warn("{}", delivered.message());
       break;
     }
-    if (!cannot_run_.ok())
-      return Status::InvalidArgument("cannot run the trials of study '" + options_.study + "': " + cannot_run_.message());
+    if (!cannot_run_.ok()) break;
     request_seq = std::max(request_seq + 1, static_cast<std::uint64_t>(NowUnixMs()));
   }
   Announce(wire::AgentState::kStopping, 0);
+  if (!cannot_run_.ok())
+    return Status::InvalidArgument("cannot run the trials of study '" + options_.study + "': " + cannot_run_.message());
   return summary;
 }
 

@@ -48,12 +48,14 @@ Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const Im
 }
 
 Result<Attitude> MeanAttitude(const std::vector<ImuReading>& readings, double from_unix_s, double to_unix_s) {
-  double roll = 0.0, pitch = 0.0, yaw_sin = 0.0, yaw_cos = 0.0;
+  // Roll and yaw wrap at +-pi (an IMU mounted upside down reads roll near pi): their means are circular.
+  double roll_sin = 0.0, roll_cos = 0.0, pitch = 0.0, yaw_sin = 0.0, yaw_cos = 0.0;
   int count = 0;
   for (const ImuReading& reading : readings) {
     if (!(reading.stamp_unix_s >= from_unix_s && reading.stamp_unix_s <= to_unix_s)) continue;
     const Attitude attitude = AttitudeOf(reading);
-    roll += attitude.roll_rad;
+    roll_sin += std::sin(attitude.roll_rad);
+    roll_cos += std::cos(attitude.roll_rad);
     pitch += attitude.pitch_rad;
     yaw_sin += std::sin(attitude.yaw_rad);
     yaw_cos += std::cos(attitude.yaw_rad);
@@ -65,7 +67,7 @@ Result<Attitude> MeanAttitude(const std::vector<ImuReading>& readings, double fr
                   to_unix_s - from_unix_s);
     return Status::InvalidArgument(text);
   }
-  return Attitude{roll / count, pitch / count, std::atan2(yaw_sin, yaw_cos)};
+  return Attitude{std::atan2(roll_sin, roll_cos), pitch / count, std::atan2(yaw_sin, yaw_cos)};
 }
 
 }  // namespace gaitopt::robot

@@ -97,15 +97,17 @@ void OperatorConsole::ShowOutcome(const TrialOutcome& outcome) {
     std::snprintf(text, sizeof text, ": %zu samples, %.3f m travelled, mean height %.3f m, loop jitter %.1f us",
                   trace.z_m.size(), DistanceTravelled(trace), mean_z, 1e6 * outcome.timing_jitter_s);
     *output_ << text;
-  } else if (!trace.x_m.empty() && !outcome.imu.accel_z_mps2.empty()) {
+  } else if (!outcome.imu.accel_z_mps2.empty()) {
     const std::vector<double>& a = outcome.imu.accel_z_mps2;
     double square_sum = 0.0;
     for (double v : a) square_sum += v * v;
-    char text[240];
+    char travelled[64] = "no track (the speed is measured on the floor)";
+    if (!trace.x_m.empty()) std::snprintf(travelled, sizeof travelled, "%.3f m travelled", DistanceTravelled(trace));
+    char text[300];
     std::snprintf(text, sizeof text,
-                  ": %zu samples, %.3f m travelled, %zu IMU readings at %.0f Hz, vertical acceleration rms %.2f m/s^2, "
+                  ": %zu samples, %s, %zu IMU readings at %.0f Hz, vertical acceleration rms %.2f m/s^2, "
                   "loop jitter %.1f us",
-                  trace.x_m.size(), DistanceTravelled(trace), a.size(), outcome.imu.sample_rate_hz,
+                  trace.t_s.size(), travelled, a.size(), outcome.imu.sample_rate_hz,
                   std::sqrt(square_sum / static_cast<double>(a.size())), 1e6 * outcome.timing_jitter_s);
     *output_ << text;
   }

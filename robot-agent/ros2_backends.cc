@@ -221,6 +221,8 @@ std::optional<ImuReading> ImuReadingFrom(const ros2::Imu& msg, std::int64_t sour
   const ros2::Vector3& f = msg.linear_acceleration;
   for (double value : {q.x, q.y, q.z, q.w, f.x, f.y, f.z})
     if (!std::isfinite(value)) return std::nullopt;
+  // Not a rotation: AttitudeOf would read it as level, and the attitude limits would pass it.
+  if (!(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w > 1e-12)) return std::nullopt;
   const std::int64_t stamp_ns = ros2::ToNanoseconds(msg.header.stamp);
   ImuReading reading;
   reading.stamp_unix_s = 1e-9 * static_cast<double>(stamp_ns != 0 ? stamp_ns : source_timestamp_ns);

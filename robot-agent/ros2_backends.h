@@ -72,7 +72,7 @@ std::unique_ptr<PowerSource> MakeRos2PowerSource(const wire::Participant& partic
 
 // An IMU reading from an Imu message (stamped by its header, else the DDS source time); nullopt when the
 // driver provides no orientation or no acceleration (covariance element 0 is -1: a raw IMU driver without
-// an attitude filter) or a value is not finite.
+// an attitude filter), a value is not finite or the orientation is a zero quaternion.
 std::optional<ImuReading> ImuReadingFrom(const wire::ros2::Imu& msg, std::int64_t source_timestamp_ns);
 
 // The ros2-imu source: sensor_msgs/Imu on config.topic. Its Describe() says how many messages it dropped

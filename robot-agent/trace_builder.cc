@@ -33,14 +33,16 @@ Attitude AttitudeOf(double qx, double qy, double qz, double qw) {
 Result<StandingReference> MeasureStanding(const std::vector<MocapSample>& frames, double from_unix_s,
                                           double to_unix_s, double standing_height_m) {
   StandingReference ref;
-  double z_sum = 0.0, roll_sum = 0.0, pitch_sum = 0.0, yaw_sin = 0.0, yaw_cos = 0.0;
+  // Roll and yaw wrap at +-pi (a marker body mounted upside down reads roll near pi): their means are circular.
+  double z_sum = 0.0, roll_sin = 0.0, roll_cos = 0.0, pitch_sum = 0.0, yaw_sin = 0.0, yaw_cos = 0.0;
   for (const MocapSample& frame : frames) {
     if (!frame.valid || frame.stamp_unix_s < from_unix_s || frame.stamp_unix_s > to_unix_s) continue;
     const Attitude attitude = AttitudeOf(frame);
     ref.x_m += frame.x_m;
     ref.y_m += frame.y_m;
     z_sum += frame.z_m;
-    roll_sum += attitude.roll_rad;
+    roll_sin += std::sin(attitude.roll_rad);
+    roll_cos += std::cos(attitude.roll_rad);
     pitch_sum += attitude.pitch_rad;
     yaw_sin += std::sin(attitude.yaw_rad);
     yaw_cos += std::cos(attitude.yaw_rad);
@@ -52,7 +54,7 @@ Result<StandingReference> MeasureStanding(const std::vector<MocapSample>& frames
   ref.x_m /= ref.frames;
   ref.y_m /= ref.frames;
   ref.ground_z_m = z_sum / ref.frames - standing_height_m;
-  ref.attitude = {roll_sum / ref.frames, pitch_sum / ref.frames, std::atan2(yaw_sin, yaw_cos)};
+  ref.attitude = {std::atan2(roll_sin, roll_cos), pitch_sum / ref.frames, std::atan2(yaw_sin, yaw_cos)};
   return ref;
 }
 

@@ -811,22 +811,29 @@ ResultDecision Scheduler::SubmitResult(const TrialResult& result, std::int64_t n
   const Trace& scoring = tracked ? trace : still;
   Result<GaitMetrics> scored = from_imu ? ScoreImuTrial(scoring, result.outcome.imu, frequency_hz, config.cost)
                                         : ScoreTrace(scoring, frequency_hz, config.cost);
-  if (scored.ok() && result.outcome.operator_distance_m)
-    scored = WithOperatorSpeed(*scored, *result.outcome.operator_distance_m, config.trial.duration_s, config.cost);
   if (!scored.ok()) return Reject(result, trial.study_id, "cannot score the trace: " + scored.message(), now_unix_ms);
-  // Finite samples can still overflow the spectrum or the speed (values near the largest double): such a
-  // cost would poison the model, so the trial is refused rather than stored.
-  if (!std::isfinite(scored->cost) || !std::isfinite(scored->harmonic_score) || !std::isfinite(scored->speed_mps))
+  // Finite samples can still overflow the spectrum, the speed or the distance (values near the largest
+  // double): such a cost would poison the model, so the trial is refused rather than stored. Checked on the
+  // trace's own speed, before an operator's distance replaces it.
+  const double distance_m = DistanceTravelled(trace);
+  if (!std::isfinite(scored->cost) || !std::isfinite(scored->harmonic_score) || !std::isfinite(scored->speed_mps) ||
+      !std::isfinite(distance_m))
     return Reject(result, trial.study_id,
                   "the trace's values overflow the cost (S " + FormatNumber(scored->harmonic_score) + ", speed " +
-                      FormatNumber(scored->speed_mps) + " m/s): they are not a body's motion",
+                      FormatNumber(scored->speed_mps) + " m/s, distance " + FormatNumber(distance_m) +
+                      " m): they are not a body's motion",
                   now_unix_ms);
+  if (result.outcome.operator_distance_m)
+    scored = WithOperatorSpeed(*scored, *result.outcome.operator_distance_m, config.trial.duration_s, config.cost);
+  if (!scored.ok()) return Reject(result, trial.study_id, "cannot score the trace: " + scored.message(), now_unix_ms);
   storage::TrialMetrics metrics;
   metrics.cost = scored->cost;
   metrics.speed_mps = scored->speed_mps;
   metrics.harmonic_score = scored->harmonic_score;
   metrics.reward = scored->reward;
-  metrics.distance_m = tracked ? DistanceTravelled(trace) : *result.outcome.operator_distance_m;
+  // Specific resistance divides the gait's energy by the distance over the whole gait: without a track, the
+  // operator's speed over the scored part times the duration.
+  metrics.distance_m = tracked ? distance_m : scored->speed_mps * config.trial.duration_s;
   metrics.energy_j = result.outcome.energy_j;
   if (result.outcome.energy_j) metrics.specific_resistance = SpecificResistance(*result.outcome.energy_j, result.outcome.mass_kg, metrics.distance_m);
   metrics.timing_jitter_s = result.outcome.timing_jitter_s;

@@ -108,6 +108,7 @@ Status ServerStore::DeleteStudy(std::int64_t study_id, const EventRow& event) {
       "UPDATE events SET trial_id = NULL WHERE trial_id IN (SELECT id FROM trials WHERE study_id = ?1)",
       "UPDATE events SET study_id = NULL WHERE study_id = ?1",
       "DELETE FROM traces WHERE trial_id IN (SELECT id FROM trials WHERE study_id = ?1)",
+      "DELETE FROM imu_traces WHERE trial_id IN (SELECT id FROM trials WHERE study_id = ?1)",
       "UPDATE trials SET retry_of = NULL WHERE retry_of IN (SELECT id FROM trials WHERE study_id = ?1)",
       "DELETE FROM trials WHERE study_id = ?1",
       "DELETE FROM posteriors WHERE study_id = ?1",

@@ -115,6 +115,13 @@ TEST(MeanAttitude, AveragesTheStandingReadingsAndFailsWithoutAny) {
   EXPECT_NEAR(standing->pitch_rad, 0.0, 2e-3);
   EXPECT_NEAR(standing->roll_rad, 0.05, 2e-3);
   EXPECT_NEAR(standing->yaw_rad, 0.7, 2e-3);
+  // An IMU mounted upside down reads roll near +-pi: the mean stays there instead of averaging to level.
+  std::vector<ImuReading> flipped;
+  for (double roll : {3.13, -3.13, 3.12, -3.12})
+    flipped.push_back({kStart, About(roll, 1, 0, 0), {0.0, 0.0, -kStandardGravity}});
+  Result<Attitude> upside_down = MeanAttitude(flipped, kStart - 1.0, kStart + 1.0);
+  ASSERT_TRUE(upside_down.ok());
+  EXPECT_NEAR(std::abs(upside_down->roll_rad), std::numbers::pi, 1e-9);
   Result<Attitude> none = MeanAttitude(readings, kStart + 10.0, kStart + 10.5);
   ASSERT_FALSE(none.ok());
   EXPECT_NE(none.message().find("the IMU sent no reading while the robot stood (0.500 s before the gait)"),

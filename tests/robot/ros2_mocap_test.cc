@@ -218,6 +218,9 @@ TEST(Ros2Imu, ReadingsCarryTheOrientationAndSpecificForceOfOrientedMessages) {
   raw = msg;
   raw.linear_acceleration.z = std::numeric_limits<double>::infinity();
   EXPECT_FALSE(ImuReadingFrom(raw, 7).has_value());
+  raw = msg;
+  raw.orientation = {0.0, 0.0, 0.0, 0.0};  // not a rotation: it would read as level
+  EXPECT_FALSE(ImuReadingFrom(raw, 7).has_value());
 }
 
 }  // namespace

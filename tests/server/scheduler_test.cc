@@ -732,7 +732,8 @@ TEST_F(SchedulerTest, AnImuTrialWithoutATrackIsScoredFromTheOperatorsDistance) {
   const TrialRow stored = Stored(trial.id);
   EXPECT_DOUBLE_EQ(stored.metrics->harmonic_score, tracked->harmonic_score);
   EXPECT_DOUBLE_EQ(stored.metrics->speed_mps, 3.0 / (config.trial.duration_s - config.cost.settle_s));
-  EXPECT_EQ(stored.metrics->distance_m, 3.0);  // what specific resistance divides by
+  // What specific resistance divides the gait's energy by: the operator's speed over the whole gait.
+  EXPECT_DOUBLE_EQ(stored.metrics->distance_m, 3.0 / (config.trial.duration_s - config.cost.settle_s) * config.trial.duration_s);
   Result<std::optional<Trace>> trace = store_->LoadTrace(trial.id);
   ASSERT_TRUE(trace.ok() && trace->has_value());
   EXPECT_TRUE((*trace)->x_m.empty() && (*trace)->z_m.empty());
@@ -768,6 +769,13 @@ TEST_F(SchedulerTest, ATraceWhoseValuesOverflowTheCostIsRefused) {
   TrialResult imu = FromImu(Completed(on_imu, "imu"), *scheduler_->FindConfig("imu"), on_imu.parameters);
   for (std::size_t k = 0; k < imu.outcome.imu.accel_z_mps2.size(); k += 2) imu.outcome.imu.accel_z_mps2[k] = 1e308;
   ExpectRejected(on_imu, imu, "the trace's values overflow the cost");
+  // An operator's distance replaces the track's speed, but not the check of the track.
+  TrialResult far = FromImu(Completed(on_imu, "imu"), *scheduler_->FindConfig("imu"), on_imu.parameters);
+  far.outcome.speed_source = "operator";
+  far.outcome.operator_distance_m = 2.0;
+  far.outcome.trace.x_m.back() = 1e308;
+  far.outcome.trace.x_m.front() = -1e308;
+  ExpectRejected(on_imu, far, "the trace's values overflow the cost");
   const TrialRow on_mocap = MustRun("sim-2", "mocap", 1);
   TrialResult mocap = Completed(on_mocap, "mocap");
   for (std::size_t k = 0; k < mocap.outcome.trace.z_m.size(); k += 2) mocap.outcome.trace.z_m[k] = 1e308;

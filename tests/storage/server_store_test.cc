@@ -396,6 +396,9 @@ TEST_P(ServerStoreFileTest, VersionTenTrialsAreMotionCaptureTrialsAfterMigration
   metrics.height_source = "sonar";
   const TrialRow c = Issue(study.id, "sim-c", 1);
   EXPECT_FALSE(store_->CompleteTrial(c.id, metrics, MakeTrace(), 4000).ok());
+  // A study with IMU trials can be deleted, and takes their accelerations with it.
+  ASSERT_TRUE(store_->DeleteStudy(study.id, EventRow{0, 5000, std::nullopt, std::nullopt, "", "study_deleted", "old"}).ok());
+  EXPECT_FALSE(store_->LoadImuTrace(b.id)->has_value());
 }
 
 // v12: trials stored before speed sources took their speed from motion capture; an operator's distance is kept.
