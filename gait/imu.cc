@@ -5,6 +5,19 @@
 
 namespace gaitopt {
 
+namespace {
+
+Vector3 Cross(const Vector3& a, const Vector3& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+
+}  // namespace
+
+Vector3 SpecificForceAt(const Vector3& f, const Vector3& omega, const Vector3& alpha, const Vector3& r) {
+  const Vector3 tangential = Cross(alpha, r), centripetal = Cross(omega, Cross(omega, r));
+  return {f.x + tangential.x + centripetal.x, f.y + tangential.y + centripetal.y, f.z + tangential.z + centripetal.z};
+}
+
 Result<double> VerticalAcceleration(const Quaternion& q, const Vector3& f, double gravity_mps2) {
   for (double value : {q.w, q.x, q.y, q.z})
     if (!std::isfinite(value)) return Status::InvalidArgument("IMU orientation is not finite");

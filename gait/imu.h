@@ -22,6 +22,14 @@ struct Vector3 {
   double x = 0.0, y = 0.0, z = 0.0;
 };
 
+// The specific force at a point P rigidly attached to the IMU, from the IMU's reading: lever_arm is the
+// vector from the IMU to P and angular_velocity / angular_acceleration the IMU's, all in the IMU's frame.
+// Rigid-body kinematics, f + alpha x r + omega x (omega x r): gravity is the same at both points. An IMU is
+// seldom where the body's height is measured; on a pitching body the two differ by more than the height's
+// own acceleration (3 rad/s and 100 rad/s^2 over 10 cm: 1 and 10 m/s^2).
+Vector3 SpecificForceAt(const Vector3& specific_force, const Vector3& angular_velocity,
+                        const Vector3& angular_acceleration, const Vector3& lever_arm);
+
 // (R(q) f)_z - gravity, m/s^2, with q normalised first: the world-frame vertical acceleration of the body,
 // gravity removed. Fails, naming the input, when a component is not finite or q has (near) zero length.
 Result<double> VerticalAcceleration(const Quaternion& orientation, const Vector3& specific_force,

@@ -49,6 +49,36 @@ TEST(VerticalAcceleration, MatchesScipysRotationForRandomAndUnnormalisedOrientat
   }
 }
 
+// The reference differentiates a moving rigid body's positions and rotations numerically (make_imu_golden.py):
+// it does not use the formula under test.
+TEST(SpecificForceAt, GivesTheSpecificForceAndVerticalAccelerationOfAnotherPointOfTheBody) {
+  const json golden = LoadGolden();
+  ASSERT_TRUE(golden.is_object()) << "cannot read imu_golden.json";
+  ASSERT_GE(golden.at("lever_arms").size(), 6u);
+  const auto vector = [](const json& v) { return Vector3{v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>()}; };
+  for (const json& c : golden.at("lever_arms")) {
+    const Vector3 f = vector(c.at("f")), expected = vector(c.at("f_point"));
+    const Vector3 at_point = SpecificForceAt(f, vector(c.at("omega")), vector(c.at("alpha")), vector(c.at("lever_arm")));
+    // The reference's differences are good to a few 1e-6 m/s^2; the point's force differs from the IMU's by
+    // 6-39 m/s^2.
+    EXPECT_NEAR(at_point.x, expected.x, 2e-5) << c.dump();
+    EXPECT_NEAR(at_point.y, expected.y, 2e-5) << c.dump();
+    EXPECT_NEAR(at_point.z, expected.z, 2e-5) << c.dump();
+    const std::vector<double> q = c.at("q").get<std::vector<double>>();
+    Result<double> a_z = VerticalAcceleration({q[0], q[1], q[2], q[3]}, at_point, golden.at("gravity").get<double>());
+    ASSERT_TRUE(a_z.ok()) << a_z.message();
+    EXPECT_NEAR(*a_z, c.at("a_z_point").get<double>(), 2e-5) << c.dump();
+  }
+}
+
+TEST(SpecificForceAt, IsTheReadingItselfWithoutALeverArm) {
+  const Vector3 f{0.3, -1.2, 9.9};
+  const Vector3 same = SpecificForceAt(f, {1.0, 2.0, 3.0}, {40.0, -5.0, 7.0}, {0.0, 0.0, 0.0});
+  EXPECT_EQ(same.x, f.x);
+  EXPECT_EQ(same.y, f.y);
+  EXPECT_EQ(same.z, f.z);
+}
+
 TEST(VerticalAcceleration, RefusesNonFiniteInputAndAZeroQuaternionByName) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   Result<double> bad = VerticalAcceleration({nan, 0, 0, 0}, {0, 0, 9.8});

@@ -9,6 +9,12 @@ Two independent references:
     from the definition with numpy: Z_k = |rfft(a - mean a)|_k / (2 pi k fs / n)^2 for k >= 1, Z_0 = 0,
     over the samples with t >= settle_s; S = sum over harmonics n = 1..N (stopping once n w + f > fs / 2)
     of max(Z) / mean(Z) over the bins in [n w - f, n w + f].
+  - lever arm: the specific force at a point P rigidly attached to the IMU, from the IMU's own reading,
+    angular velocity and angular acceleration (gait/imu.h SpecificForceAt). The reference does not use the
+    rigid-body formula: a body with a known centre track and a time-varying rotation vector carries an IMU
+    at one body point, in a mount attitude of its own, and P at another; each point's acceleration, the
+    IMU frame's angular velocity (the axial vector of R^T dR/dt) and its derivative are 4th-order central
+    differences (step 1 ms) of the positions and rotations scipy gives.
 The spectrum cases are synthetic gaits whose height is a sum of harmonics, and whose acceleration is its
 exact second derivative, alone ("clean": every harmonic on an FFT bin, so Z is known: A_n n_samples / 2
 at the harmonics' bins, 0 elsewhere) or with a consumer-grade IMU's white noise, a constant bias and a
@@ -43,6 +49,43 @@ def rotation_cases(rng):
     cases.append({"q": [1.0, 0.0, 0.0, 0.0], "f": [0.0, 0.0, GRAVITY], "a_z": 0.0})
     # Upside down (180 degrees about x), at rest: it reads -g in its own frame.
     cases.append({"q": [0.0, 1.0, 0.0, 0.0], "f": [0.0, 0.0, -GRAVITY], "a_z": 0.0})
+    return cases
+
+
+def central_difference(function, t, h=1e-3):
+    """4th-order central difference of function (array-valued) at t."""
+    return (function(t - 2 * h) - 8 * function(t - h) + 8 * function(t + h) - function(t + 2 * h)) / (12 * h)
+
+
+def lever_arm_cases(rng):
+    cases = []
+    for _ in range(6):
+        amplitude = rng.uniform(0.1, 0.6, 3)
+        rate = rng.uniform(2.0, 25.0, 3)
+        phase = rng.uniform(0.0, 2 * np.pi, 3)
+        bob = rng.uniform(0.005, 0.04)
+        bob_rate = rng.uniform(5.0, 25.0)
+        mount = Rotation.from_rotvec(rng.normal(0.0, 1.0, 3))  # IMU frame to body frame
+        imu_at = rng.uniform(-0.2, 0.2, 3)  # body frame, from the body's origin
+        point_at = rng.uniform(-0.2, 0.2, 3)
+        body = lambda t: Rotation.from_rotvec(amplitude * np.sin(rate * t + phase))  # body to world
+        imu_frame = lambda t: body(t) * mount  # IMU frame to world
+        centre = lambda t: np.array([0.4 * t + 0.02 * np.sin(7 * t), 0.01 * np.cos(3 * t),
+                                     0.15 + bob * np.sin(bob_rate * t)])
+        position = lambda at: (lambda t: centre(t) + body(t).apply(at))
+        acceleration = lambda at, t: central_difference(lambda s: central_difference(position(at), s), t)
+        omega = lambda t: (lambda r, dr: np.array([(r.T @ dr)[2, 1], (r.T @ dr)[0, 2], (r.T @ dr)[1, 0]]))(
+            imu_frame(t).as_matrix(), central_difference(lambda s: imu_frame(s).as_matrix(), t))
+        t = rng.uniform(0.0, 5.0)
+        r_imu = imu_frame(t)
+        gravity = np.array([0.0, 0.0, GRAVITY])
+        f_imu = r_imu.inv().apply(acceleration(imu_at, t) + gravity)
+        a_point = acceleration(point_at, t)
+        x, y, z, w = r_imu.as_quat()
+        cases.append({"q": [w, x, y, z], "f": f_imu.tolist(), "omega": omega(t).tolist(),
+                      "alpha": central_difference(omega, t).tolist(),
+                      "lever_arm": mount.inv().apply(point_at - imu_at).tolist(),
+                      "f_point": r_imu.inv().apply(a_point + gravity).tolist(), "a_z_point": float(a_point[2])})
     return cases
 
 
@@ -120,7 +163,8 @@ def spectrum_cases(rng):
 def main():
     rng = np.random.default_rng(SEED)
     golden = {"generator": "tests/golden/make_imu_golden.py", "numpy_version": np.__version__, "seed": SEED,
-              "gravity": GRAVITY, "rotations": rotation_cases(rng), "spectra": spectrum_cases(rng)}
+              "gravity": GRAVITY, "rotations": rotation_cases(rng), "spectra": spectrum_cases(rng),
+              "lever_arms": lever_arm_cases(rng)}
     text = json.dumps(golden, indent=1) + "\n"
     if "--check" in sys.argv[1:]:
         committed = OUTPUT.read_text() if OUTPUT.exists() else ""
