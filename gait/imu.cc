@@ -1,5 +1,6 @@
 #include "gait/imu.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -16,6 +17,23 @@ Vector3 Cross(const Vector3& a, const Vector3& b) {
 Vector3 SpecificForceAt(const Vector3& f, const Vector3& omega, const Vector3& alpha, const Vector3& r) {
   const Vector3 tangential = Cross(alpha, r), centripetal = Cross(omega, Cross(omega, r));
   return {f.x + tangential.x + centripetal.x, f.y + tangential.y + centripetal.y, f.z + tangential.z + centripetal.z};
+}
+
+std::vector<Vector3> AngularAccelerations(const std::vector<double>& t_s, const std::vector<Vector3>& omega) {
+  const std::size_t n = std::min(t_s.size(), omega.size());
+  std::vector<Vector3> alpha(n);
+  if (n < 2) return alpha;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t before = k == 0 ? 0 : k - 1, after = k + 1 == n ? k : k + 1;
+    const double span = t_s[after] - t_s[before];
+    if (!(span > 0.0)) {
+      if (k > 0) alpha[k] = alpha[k - 1];
+      continue;
+    }
+    alpha[k] = {(omega[after].x - omega[before].x) / span, (omega[after].y - omega[before].y) / span,
+                (omega[after].z - omega[before].z) / span};
+  }
+  return alpha;
 }
 
 Result<double> VerticalAcceleration(const Quaternion& q, const Vector3& f, double gravity_mps2) {

@@ -8,6 +8,8 @@
 // Pure functions; any thread.
 #pragma once
 
+#include <vector>
+
 #include "gait/status.h"
 
 namespace gaitopt {
@@ -29,6 +31,12 @@ struct Vector3 {
 // own acceleration (3 rad/s and 100 rad/s^2 over 10 cm: 1 and 10 m/s^2).
 Vector3 SpecificForceAt(const Vector3& specific_force, const Vector3& angular_velocity,
                         const Vector3& angular_acceleration, const Vector3& lever_arm);
+
+// The angular acceleration at each of n readings of the angular velocity omega[k] at times t_s[k]
+// (ascending): the central difference (omega[k+1] - omega[k-1]) / (t[k+1] - t[k-1]), one-sided at the ends;
+// where the span is not positive (repeated stamps) the previous reading's value (0 for the first). Sizes
+// must match; n < 2 gives zeros.
+std::vector<Vector3> AngularAccelerations(const std::vector<double>& t_s, const std::vector<Vector3>& omega);
 
 // (R(q) f)_z - gravity, m/s^2, with q normalised first: the world-frame vertical acceleration of the body,
 // gravity removed. Fails, naming the input, when a component is not finite or q has (near) zero length.

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <tuple>
 #include <utility>
 
 namespace gaitopt::sim {
@@ -89,7 +90,7 @@ ImuSample ImuSensor::Read(double t_s, double accel_x_mps2, double accel_z_mps2, 
 }
 
 Result<std::vector<ImuSample>> SimulateImu(const Trace& centre, const std::vector<double>& pitch_rad,
-                                           const ImuNoise& noise, std::uint64_t seed) {
+                                           const ImuNoise& noise, std::uint64_t seed, const ImuMount& mount) {
   if (std::string why; !noise.Valid(&why)) return Status::InvalidArgument(why);
   const std::size_t n = centre.t_s.size();
   if (centre.x_m.size() != n || centre.z_m.size() != n || pitch_rad.size() != n)
@@ -98,13 +99,17 @@ Result<std::vector<ImuSample>> SimulateImu(const Trace& centre, const std::vecto
   if (!(centre.sample_rate_hz > 0.0) || !std::isfinite(centre.sample_rate_hz))
     return Status::InvalidArgument("IMU simulation: the trace's sample_rate_hz must be positive");
   const double fs = centre.sample_rate_hz, period = 1.0 / fs;
+  // The IMU's own track; at the centre, the centre's (bit for bit).
+  std::vector<double> x = centre.x_m, z = centre.z_m;
+  if (mount.x_m != 0.0 || mount.z_m != 0.0)
+    for (std::size_t k = 0; k < n; ++k) std::tie(x[k], z[k]) = MountPosition(mount, x[k], z[k], pitch_rad[k]);
   ImuSensor sensor(noise, fs, seed);
   std::vector<ImuSample> samples(n);
   for (std::size_t k = 0; k < n; ++k) {
     // The central second difference, one-sided at the ends (the neighbour's value).
     const std::size_t i = std::clamp<std::size_t>(k, 1, n - 2);
-    const double ax = (centre.x_m[i + 1] - 2.0 * centre.x_m[i] + centre.x_m[i - 1]) / (period * period);
-    const double az = (centre.z_m[i + 1] - 2.0 * centre.z_m[i] + centre.z_m[i - 1]) / (period * period);
+    const double ax = (x[i + 1] - 2.0 * x[i] + x[i - 1]) / (period * period);
+    const double az = (z[i + 1] - 2.0 * z[i] + z[i - 1]) / (period * period);
     const double pitch_rate = (pitch_rad[i + 1] - pitch_rad[i - 1]) / (2.0 * period);
     samples[k] = sensor.Read(centre.t_s[k], ax, az, pitch_rad[k], pitch_rate);
   }
@@ -133,10 +138,23 @@ Result<Trace> CaptureOf(const Trace& fine, double capture_rate_hz) {
   return coarse;
 }
 
-Result<std::vector<double>> VerticalAccelerations(const std::vector<ImuSample>& samples) {
+Result<std::vector<double>> VerticalAccelerations(const std::vector<ImuSample>& samples, const Vector3& lever_arm) {
+  const bool compensate = lever_arm.x != 0.0 || lever_arm.y != 0.0 || lever_arm.z != 0.0;
+  std::vector<Vector3> alpha;
+  if (compensate) {
+    std::vector<double> t(samples.size());
+    std::vector<Vector3> omega(samples.size());
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+      t[k] = samples[k].t_s;
+      omega[k] = samples[k].angular_velocity;
+    }
+    alpha = AngularAccelerations(t, omega);
+  }
   std::vector<double> accel(samples.size());
   for (std::size_t k = 0; k < samples.size(); ++k) {
-    Result<double> a = VerticalAcceleration(samples[k].orientation, samples[k].specific_force);
+    const Vector3 force = compensate ? SpecificForceAt(samples[k].specific_force, samples[k].angular_velocity, alpha[k], lever_arm)
+                                     : samples[k].specific_force;
+    Result<double> a = VerticalAcceleration(samples[k].orientation, force);
     if (!a.ok()) return Status::InvalidArgument("IMU sample " + std::to_string(k) + ": " + a.message());
     accel[k] = *a;
   }

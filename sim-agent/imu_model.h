@@ -18,9 +18,11 @@
 // (an ImuSensor is one sensor: one thread at a time).
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "gait/imu.h"
@@ -42,6 +44,23 @@ struct ImuNoise {
   // True when every figure is finite and >= 0; otherwise *why names it.
   bool Valid(std::string* why) const;
 };
+
+// Where the IMU sits on the body: its position relative to the body centre (the point motion capture
+// tracks and the cost's height is of), in the body frame (x forward, z up when level), m. Its axes are the
+// body's. {0, 0}: at the centre.
+struct ImuMount {
+  double x_m = 0.0;
+  double z_m = 0.0;
+};
+
+// The IMU's world position (x, z) on a body whose centre is at (x_m, z_m) with a nose-up pitch.
+inline std::pair<double, double> MountPosition(const ImuMount& mount, double x_m, double z_m, double pitch_rad) {
+  const double c = std::cos(pitch_rad), s = std::sin(pitch_rad);
+  return {x_m + c * mount.x_m - s * mount.z_m, z_m + s * mount.x_m + c * mount.z_m};
+}
+
+// The vector from an IMU at `mount` to the body centre, in the IMU's frame (SpecificForceAt's lever arm).
+inline Vector3 LeverArmToCentre(const ImuMount& mount) { return {-mount.x_m, 0.0, -mount.z_m}; }
 
 // One IMU reading: its orientation (body to world, z up), the accelerometer's specific force in the body
 // frame, m/s^2, and the gyroscope's angular rate in the body frame, rad/s, at t_s.
@@ -79,11 +98,12 @@ class ImuSensor {
 };
 
 // The IMU's readings at each sample of `centre` (the body centre at the IMU's rate, uniform, at least 3
-// samples) with pitch_rad of the same length, through an ImuSensor: the acceleration is the central second
-// difference of the track and the pitch rate the central difference of the pitch (one-sided at the ends).
+// samples) with pitch_rad of the same length, through an ImuSensor, for an IMU at `mount`: the
+// acceleration is the central second difference of the IMU's own track (MountPosition) and the pitch rate
+// the central difference of the pitch (one-sided at the ends).
 // noise.Valid() required; all-zero noise gives the true specific force, orientation and rate. Fails, naming the problem, on mismatched lengths or too few samples.
 Result<std::vector<ImuSample>> SimulateImu(const Trace& centre, const std::vector<double>& pitch_rad,
-                                           const ImuNoise& noise, std::uint64_t seed);
+                                           const ImuNoise& noise, std::uint64_t seed, const ImuMount& mount = {});
 
 // How many IMU samples there are per motion-capture sample: imu_rate_hz / capture_rate_hz, which must be a
 // whole number >= 1 (the capture is every stride-th sample of a track recorded at the IMU's rate); fails,
@@ -93,7 +113,9 @@ Result<std::size_t> CaptureStride(double imu_rate_hz, double capture_rate_hz);
 // every CaptureStride-th sample from the first.
 Result<Trace> CaptureOf(const Trace& fine, double capture_rate_hz);
 
-// The world-frame vertical acceleration, gravity removed, of each reading (gaitopt::VerticalAcceleration).
-Result<std::vector<double>> VerticalAccelerations(const std::vector<ImuSample>& samples);
+// The world-frame vertical acceleration, gravity removed, of each reading (gaitopt::VerticalAcceleration),
+// at the point lever_arm from the IMU (its frame; zero: the IMU's own): SpecificForceAt with the gyroscope's
+// reading and its derivative (AngularAccelerations over the readings' times), as a robot compensates.
+Result<std::vector<double>> VerticalAccelerations(const std::vector<ImuSample>& samples, const Vector3& lever_arm = {});
 
 }  // namespace gaitopt::sim

@@ -79,6 +79,30 @@ TEST(SpecificForceAt, IsTheReadingItselfWithoutALeverArm) {
   EXPECT_EQ(same.z, f.z);
 }
 
+TEST(AngularAccelerations, AreCentralDifferencesOverUnevenStampsAndOneSidedAtTheEnds) {
+  // omega = (t^2, -3 t, 1): alpha = (2 t, -3, 0), which a central difference gets exactly for the
+  // quadratic only on even spacing; on uneven stamps it is the secant's slope.
+  const std::vector<double> t{0.0, 0.1, 0.25, 0.3, 0.3, 0.5};
+  std::vector<Vector3> omega;
+  for (double s : t) omega.push_back({s * s, -3.0 * s, 1.0});
+  const std::vector<Vector3> alpha = AngularAccelerations(t, omega);
+  ASSERT_EQ(alpha.size(), t.size());
+  EXPECT_NEAR(alpha[0].x, 0.1, 1e-12);  // (0.01 - 0) / 0.1, one-sided
+  EXPECT_NEAR(alpha[1].x, (0.0625 - 0.0) / 0.25, 1e-12);
+  EXPECT_NEAR(alpha[2].x, (0.09 - 0.01) / 0.2, 1e-12);
+  EXPECT_NEAR(alpha[3].x, (0.09 - 0.0625) / 0.05, 1e-12);
+  EXPECT_NEAR(alpha[4].x, (0.25 - 0.09) / 0.2, 1e-12);
+  EXPECT_NEAR(alpha[5].x, (0.25 - 0.09) / 0.2, 1e-12);
+  for (const Vector3& a : alpha) {
+    EXPECT_NEAR(a.y, -3.0, 1e-12);
+    EXPECT_EQ(a.z, 0.0);
+  }
+  // Three readings at one stamp: the span is zero and the previous value stands.
+  const std::vector<Vector3> repeated = AngularAccelerations({1.0, 1.0, 1.0}, {{0, 0, 0}, {1, 1, 1}, {2, 2, 2}});
+  EXPECT_EQ(repeated[1].x, 0.0);
+  EXPECT_TRUE(AngularAccelerations({1.0}, {{1, 2, 3}})[0].x == 0.0);
+}
+
 TEST(VerticalAcceleration, RefusesNonFiniteInputAndAZeroQuaternionByName) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   Result<double> bad = VerticalAcceleration({nan, 0, 0, 0}, {0, 0, 9.8});

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <numbers>
 #include <numeric>
@@ -42,6 +43,50 @@ TEST(SimulatedImu, WithoutNoiseTheRecoveredVerticalAccelerationIsTheHeightsSecon
   const double period = 1.0 / 500.0;
   for (std::size_t k = 1; k + 1 < z.size(); ++k)
     EXPECT_NEAR((*accel)[k], (z[k + 1] - 2.0 * z[k] + z[k - 1]) / (period * period), 1e-9) << k;
+}
+
+// A centred moving average over 2 * half + 1 samples (the ends left as they are).
+std::vector<double> Smoothed(const std::vector<double>& a, std::size_t half) {
+  std::vector<double> out = a;
+  for (std::size_t k = half; k + half < a.size(); ++k)
+    out[k] = std::accumulate(a.begin() + static_cast<long>(k - half), a.begin() + static_cast<long>(k + half + 1), 0.0) /
+             static_cast<double>(2 * half + 1);
+  return out;
+}
+
+double RmsOf(const std::vector<double>& a, const std::vector<double>& b, std::size_t from, std::size_t to) {
+  double sum = 0.0;
+  for (std::size_t k = from; k < to; ++k) sum += (a[k] - b[k]) * (a[k] - b[k]);
+  return std::sqrt(sum / static_cast<double>(to - from));
+}
+
+// An IMU 15 cm ahead of and 4 cm above the body centre on a bounding (pitching) body reads the centre's
+// vertical acceleration only once its lever arm is compensated with its own gyroscope. Compared in the
+// band the cost scores (a 22 ms moving average: the ground contacts' impacts last a sample or two, and the
+// angular acceleration, a difference of the gyroscope's readings, spans two).
+TEST(SimulatedImu, AnOffCentreImuGivesTheCentresAccelerationOnceItsLeverArmIsCompensated) {
+  QrhexModel model{ModelParams{}};
+  Result<TrialRecord> record = model.Run({BoundGait(3.4, 0.5, 1.4, 0.3), 6.0, 500.0});
+  ASSERT_TRUE(record.ok()) << record.message();
+  const ImuMount mount{0.15, 0.04};
+  Result<std::vector<ImuSample>> imu = SimulateImu(record->trace, record->pitch_rad, Quiet(), 1, mount);
+  ASSERT_TRUE(imu.ok()) << imu.message();
+  Result<std::vector<double>> raw = VerticalAccelerations(*imu);
+  Result<std::vector<double>> compensated = VerticalAccelerations(*imu, LeverArmToCentre(mount));
+  ASSERT_TRUE(raw.ok() && compensated.ok());
+  const std::vector<double>& z = record->trace.z_m;
+  const double period = 1.0 / 500.0;
+  std::vector<double> truth(z.size(), 0.0);
+  for (std::size_t k = 1; k + 1 < z.size(); ++k) truth[k] = (z[k + 1] - 2.0 * z[k] + z[k - 1]) / (period * period);
+  const std::vector<double> zero(z.size(), 0.0);
+  const std::size_t from = 1000, to = z.size() - 2;  // after the first 2 s; the ends' differences are one-sided
+  truth = Smoothed(truth, 5);
+  const double signal = RmsOf(truth, zero, from, to);
+  const double raw_error = RmsOf(Smoothed(*raw, 5), truth, from, to);
+  const double compensated_error = RmsOf(Smoothed(*compensated, 5), truth, from, to);
+  std::printf("centre rms %.3f m/s^2; off-centre IMU error %.3f, compensated %.4f\n", signal, raw_error, compensated_error);
+  EXPECT_GT(raw_error, 0.5 * signal);          // 105 % measured
+  EXPECT_LT(compensated_error, 0.05 * signal);  // 3.6 % measured
 }
 
 TEST(SimulatedImu, AtRestNoseUpItReadsGravityInTheBodyFrameAndNoVerticalAcceleration) {
