@@ -188,6 +188,15 @@ HealthReport EvaluateDrivers(const DriverObservation& seen, const RobotConfig& c
     out.push_back(RateCheck("imu.rate", "readings with an orientation", seen.imu_readings, seen.window_s,
                             config.imu.rate_hz, check.min_rate_fraction));
     out.push_back(StampCheck("imu.stamps", seen.imu_ages_s, 0, check.max_stamp_age_s));
+    if (config.imu.HasLeverArm() && seen.imu_readings > 0) {
+      if (seen.imu_gyro_readings < seen.imu_readings)
+        out.push_back({"imu.angular_velocity", false,
+                       std::to_string(seen.imu_readings - seen.imu_gyro_readings) + " of " + std::to_string(seen.imu_readings) +
+                           " reading(s) without an angular velocity (angular_velocity_covariance[0] = -1): imu.lever_arm_m "
+                           "needs the gyroscope; publish it, or measure heights at the IMU with lever_arm_m [0, 0, 0]"});
+      else
+        out.push_back({"imu.angular_velocity", true, "every reading has one, for imu.lever_arm_m"});
+    }
   }
   if (config.mocap.backend == MocapBackend::kNone) {
     out.push_back({"mocap.topic", true, "none configured: heights from the IMU, the speed from the operator, pitch and "
@@ -239,6 +248,8 @@ HealthReport CheckDrivers(MotorBus* motors, MocapSource* mocap, PowerSource* bat
     if (imu != nullptr)
       if (Result<std::vector<ImuReading>> readings = imu->Poll(); readings.ok() && measuring) {
         seen.imu_readings += static_cast<long>(readings->size());
+        seen.imu_gyro_readings += std::count_if(readings->begin(), readings->end(),
+                                                [](const ImuReading& r) { return r.has_angular_velocity; });
         for (const ImuReading& r : *readings) seen.imu_ages_s.push_back(now - r.stamp_unix_s);
       }
     if (seen.mocap_replay) return;

@@ -62,6 +62,7 @@ struct DriverObservation {
   LinkStatus imu;
   long imu_messages = 0;          // over discovery and the window
   long imu_readings = 0;          // readings with an orientation and a finite acceleration in the window
+  long imu_gyro_readings = 0;     // of those, readings with an angular velocity
   std::vector<double> imu_ages_s;
 };
 

@@ -11,17 +11,46 @@ namespace gaitopt::robot {
 Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const ImuWindow& window) {
   const long samples = std::lround(window.duration_s * window.sample_rate_hz);
   if (!(window.sample_rate_hz > 0.0) || samples < 1) return Status::InvalidArgument("IMU window holds no samples");
+  const Vector3& arm = window.lever_arm_m;
+  const bool compensate = arm.x != 0.0 || arm.y != 0.0 || arm.z != 0.0;
+  std::vector<const ImuReading*> usable;
+  usable.reserve(readings.size());
+  for (const ImuReading& reading : readings) {
+    if (!std::isfinite(reading.stamp_unix_s) || !VerticalAcceleration(reading.orientation, reading.specific_force).ok())
+      continue;
+    if (compensate) {
+      const Vector3& w = reading.angular_velocity;
+      if (!reading.has_angular_velocity)
+        return Status::InvalidArgument("imu.lever_arm_m is set but the IMU's readings carry no angular velocity "
+                                       "(angular_velocity_covariance[0] = -1): the lever arm needs the gyroscope");
+      if (!std::isfinite(w.x) || !std::isfinite(w.y) || !std::isfinite(w.z)) continue;
+    }
+    usable.push_back(&reading);
+  }
+  std::sort(usable.begin(), usable.end(),
+            [](const ImuReading* a, const ImuReading* b) { return a->stamp_unix_s < b->stamp_unix_s; });
+  std::vector<Vector3> alpha;
+  if (compensate) {
+    std::vector<double> stamps;
+    std::vector<Vector3> omega;
+    for (const ImuReading* reading : usable) {
+      stamps.push_back(reading->stamp_unix_s);
+      omega.push_back(reading->angular_velocity);
+    }
+    alpha = AngularAccelerations(stamps, omega);
+  }
   struct Point {
     double t_s, accel_z;
   };
   std::vector<Point> points;
-  points.reserve(readings.size());
-  for (const ImuReading& reading : readings) {
-    Result<double> accel_z = VerticalAcceleration(reading.orientation, reading.specific_force);
-    if (accel_z.ok() && std::isfinite(reading.stamp_unix_s))
-      points.push_back({reading.stamp_unix_s - window.start_unix_s, *accel_z});
+  points.reserve(usable.size());
+  for (std::size_t k = 0; k < usable.size(); ++k) {
+    const ImuReading& reading = *usable[k];
+    const Vector3 force = compensate ? SpecificForceAt(reading.specific_force, reading.angular_velocity, alpha[k], arm)
+                                     : reading.specific_force;
+    Result<double> accel_z = VerticalAcceleration(reading.orientation, force);
+    if (accel_z.ok()) points.push_back({reading.stamp_unix_s - window.start_unix_s, *accel_z});
   }
-  std::sort(points.begin(), points.end(), [](const Point& a, const Point& b) { return a.t_s < b.t_s; });
   const double last_t_s = static_cast<double>(samples - 1) / window.sample_rate_hz;
   char text[200];
   if (points.empty() || points.back().t_s < 0.0 || points.front().t_s > last_t_s) {

@@ -17,12 +17,15 @@
 
 namespace gaitopt::robot {
 
-// One IMU reading: the IMU frame's orientation in the z-up world frame and the specific force its
-// accelerometer measures in its own frame (+g on z at rest and level), as sensor_msgs/Imu carries them.
+// One IMU reading: the IMU frame's orientation in the z-up world frame, the specific force its
+// accelerometer measures in its own frame (+g on z at rest and level) and, when the driver publishes it,
+// the gyroscope's angular velocity in that frame, as sensor_msgs/Imu carries them.
 struct ImuReading {
   double stamp_unix_s = 0.0;
   Quaternion orientation;
   Vector3 specific_force;
+  bool has_angular_velocity = false;
+  Vector3 angular_velocity;  // rad/s
 };
 
 class ImuSource {
@@ -40,13 +43,16 @@ struct ImuWindow {
   double duration_s = 0.0;
   double sample_rate_hz = 500.0;
   double max_gap_s = 0.02;
+  Vector3 lever_arm_m;  // ImuConfig::lever_arm_m; zero: the IMU's own acceleration
 };
 
 // The gait's vertical acceleration on t_k = k / rate, k = 0 .. round(duration * rate) - 1 (trace time),
-// interpolated linearly between the readings (any order) around each grid point. A reading whose values
-// are not finite or whose orientation is not a rotation counts as missing. Fails with "IMU gap of G s at
-// t = T s (imu.max_gap_s ...)" when readings around a grid point, or the window's edge and the first or
-// last reading, are further apart than max_gap_s.
+// interpolated linearly between the readings (any order) around each grid point. With a lever arm, each
+// reading's specific force is first moved to the body centre (SpecificForceAt, the angular acceleration
+// from AngularAccelerations over the usable readings in time order). A reading whose values are not
+// finite or whose orientation is not a rotation counts as missing. Fails with "IMU gap of G s at t = T s
+// (imu.max_gap_s ...)" when readings around a grid point, or the window's edge and the first or last
+// reading, are further apart than max_gap_s, and, with a lever arm, when a reading has no angular velocity.
 Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const ImuWindow& window);
 
 // The mean attitude of the readings stamped in [from_unix_s, to_unix_s] (the standing attitude of a robot

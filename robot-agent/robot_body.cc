@@ -273,7 +273,7 @@ TrialOutcome TrialRun::Finish(const TrialPlan& plan) {
   }
   if (request_.height_source == "imu") {
     Result<ImuTrace> imu = BuildImuTrace(imu_readings_, {gait_start_unix_s, request_.duration_s, config_.imu.rate_hz,
-                                                         config_.imu.max_gap_s});
+                                                         config_.imu.max_gap_s, config_.imu.lever_arm_m});
     if (!imu.ok()) {
       outcome.reason = imu.message();
       return outcome;

@@ -297,6 +297,15 @@ Result<RobotConfig> ParseRobotConfig(const std::string& json_text, const std::st
     i.Boolean("reliable", &config.imu.reliable);
     i.Number("rate_hz", 50.0, 4000.0, &config.imu.rate_hz);
     i.Number("max_gap_s", 0.001, 1.0, &config.imu.max_gap_s);
+    if (const json* arm = i.Find("lever_arm_m"); arm != nullptr) {
+      if (!arm->is_array() || arm->size() != 3 || !std::all_of(arm->begin(), arm->end(), [](const json& v) {
+            return v.is_number() && std::isfinite(v.get<double>()) && std::abs(v.get<double>()) <= 2.0;
+          }))
+        i.Fail("imu.lever_arm_m must be [x, y, z], each a number in [-2, 2] m (from the IMU to the body centre, "
+               "in the IMU's frame)");
+      else
+        config.imu.lever_arm_m = {(*arm)[0].get<double>(), (*arm)[1].get<double>(), (*arm)[2].get<double>()};
+    }
     if (i.ok() && config.imu.backend == ImuBackend::kRos2Imu && config.imu.topic.empty()) i.Fail("imu.topic must not be empty");
     i.RejectUnknown();
   }

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "gait/buehler_clock.h"
+#include "gait/imu.h"
 #include "gait/status.h"
 
 namespace gaitopt::robot {
@@ -126,6 +127,12 @@ struct ImuConfig {
   bool reliable = false;    // reliable reader (matches reliable writers only) or best effort
   double rate_hz = 500.0;   // what the driver publishes at, and the trial's IMU sample rate, [50, 4000]
   double max_gap_s = 0.02;  // readings further apart than this in the gait fail the trial
+  // From the IMU to the point whose height the study scores (the body centre motion capture tracks), in
+  // the IMU's own frame, m. Non-zero: each reading's specific force is moved to that point with the IMU's
+  // angular velocity and its rate of change (gait/imu.h SpecificForceAt), so the driver must publish the
+  // angular velocity. Each component in [-2, 2] m.
+  Vector3 lever_arm_m;
+  bool HasLeverArm() const { return lever_arm_m.x != 0.0 || lever_arm_m.y != 0.0 || lever_arm_m.z != 0.0; }
 };
 const char* ImuBackendName(ImuBackend backend);  // "none", "ros2-imu"
 

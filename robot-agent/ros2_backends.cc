@@ -228,6 +228,9 @@ std::optional<ImuReading> ImuReadingFrom(const ros2::Imu& msg, std::int64_t sour
   reading.stamp_unix_s = 1e-9 * static_cast<double>(stamp_ns != 0 ? stamp_ns : source_timestamp_ns);
   reading.orientation = {q.w, q.x, q.y, q.z};
   reading.specific_force = {f.x, f.y, f.z};
+  const ros2::Vector3& w = msg.angular_velocity;
+  reading.has_angular_velocity = msg.angular_velocity_covariance[0] != -1.0;
+  reading.angular_velocity = {w.x, w.y, w.z};
   return reading;
 }
 

@@ -188,6 +188,30 @@ TEST(HealthCheck, AConfiguredImuMustPublishOrientedReadingsAtItsRate) {
   EXPECT_NE(Find(report, "imu.topic").detail.find("rt/imu/data: no publisher matched"), std::string::npos);
 }
 
+TEST(HealthCheck, ALeverArmNeedsTheGyroscopesRate) {
+  RobotConfig config = Config();
+  config.imu.backend = ImuBackend::kRos2Imu;
+  config.imu.rate_hz = 500.0;
+  DriverObservation seen = Healthy();
+  seen.imu_configured = true;
+  seen.imu = {"rt/imu/data", 1};
+  seen.imu_messages = 600;
+  seen.imu_readings = 500;
+  seen.imu_ages_s.assign(500, 0.002);
+  // At the centre the gyroscope is not needed, and not checked.
+  EXPECT_EQ(EvaluateDrivers(seen, config).Failures(), "");
+  config.imu.lever_arm_m = {-0.12, 0.0, -0.03};
+  seen.imu_gyro_readings = 500;
+  HealthReport report = EvaluateDrivers(seen, config);
+  EXPECT_TRUE(report.ok()) << report.Format();
+  EXPECT_TRUE(Find(report, "imu.angular_velocity").ok);
+  seen.imu_gyro_readings = 0;  // angular_velocity_covariance[0] = -1
+  report = EvaluateDrivers(seen, config);
+  EXPECT_EQ(report.Failures(), "imu.angular_velocity");
+  EXPECT_NE(Find(report, "imu.angular_velocity").detail.find("500 of 500 reading(s) without an angular velocity"),
+            std::string::npos) << Find(report, "imu.angular_velocity").detail;
+}
+
 TEST(HealthCheck, WithoutMotionCaptureThereIsNoPoseToCheck) {
   RobotConfig config = Config();
   config.mocap.backend = MocapBackend::kNone;

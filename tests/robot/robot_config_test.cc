@@ -113,6 +113,18 @@ TEST(RobotConfig, EnergyIsMechanicalUnlessABatteryTopicIsConfigured) {
             std::string::npos);
   EXPECT_NE(ErrorOf(With(R"("imu": {"backend": "ros2-imu", "topic": ""})")).find("imu.topic must not be empty"),
             std::string::npos);
+  // The lever arm from the IMU to the body centre, in the IMU's frame: none by default.
+  EXPECT_FALSE(with_imu->imu.HasLeverArm());
+  Result<RobotConfig> offset = ParseRobotConfig(With(R"("imu": {"backend": "ros2-imu", "lever_arm_m": [-0.12, 0.0, -0.03]})"));
+  ASSERT_TRUE(offset.ok()) << offset.message();
+  EXPECT_TRUE(offset->imu.HasLeverArm());
+  EXPECT_EQ(offset->imu.lever_arm_m.x, -0.12);
+  EXPECT_EQ(offset->imu.lever_arm_m.z, -0.03);
+  for (const char* bad : {R"([0.1, 0.2])", R"([0.1, "a", 0])", R"([0, 0, 3])", R"(0.1)"})
+    EXPECT_NE(ErrorOf(With(std::string(R"("imu": {"backend": "ros2-imu", "lever_arm_m": )") + bad + "}"))
+                  .find("imu.lever_arm_m must be [x, y, z], each a number in [-2, 2] m"),
+              std::string::npos)
+        << bad;
 }
 
 TEST(RobotConfig, MinimalConfigTakesDefaultsAndDirections) {

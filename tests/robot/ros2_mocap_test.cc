@@ -206,6 +206,14 @@ TEST(Ros2Imu, ReadingsCarryTheOrientationAndSpecificForceOfOrientedMessages) {
   EXPECT_EQ(reading->orientation.z, 0.3);
   EXPECT_EQ(reading->specific_force.y, -0.25);
   EXPECT_EQ(reading->specific_force.z, 9.9);
+  msg.angular_velocity = {0.01, -2.5, 0.3};
+  reading = ImuReadingFrom(msg, 7);
+  EXPECT_TRUE(reading->has_angular_velocity);
+  EXPECT_EQ(reading->angular_velocity.y, -2.5);
+  EXPECT_EQ(reading->angular_velocity.z, 0.3);
+  wire::ros2::Imu no_gyro = msg;  // a driver without a gyroscope marks its rate unknown
+  no_gyro.angular_velocity_covariance[0] = -1.0;
+  EXPECT_FALSE(ImuReadingFrom(no_gyro, 7)->has_angular_velocity);
   msg.header.stamp = {0, 0};
   EXPECT_DOUBLE_EQ(ImuReadingFrom(msg, 2'500'000'000)->stamp_unix_s, 2.5);  // the DDS source time
   // A raw driver marks the orientation it does not estimate; an acceleration may be missing too.
