@@ -77,6 +77,11 @@ void AddOptions(CLI::App* sub, EmulateConfig* config) {
       ->capture_default_str();
   sub->add_option("--imu-rate-hz", o.imu_rate_hz, "IMU publication rate")->check(CLI::Range(1.0, 2000.0))->capture_default_str();
   sub->add_option("--imu-frame-id", o.imu_frame_id, "frame_id of the IMU messages")->capture_default_str();
+  sub->add_option_function<std::vector<double>>(
+         "--imu-position",
+         [&o](const std::vector<double>& at) { o.imu_mount = {at[0], at[1]}; },
+         "where the IMU sits: X,Z m from the body centre, body frame (x forward, z up); default 0,0")
+      ->expected(2)->delimiter(',')->check(CLI::Range(-0.5, 0.5));
   sub->add_flag_callback("--imu-noise-free", [&o] { o.imu_noise = ImuNoise{0, 0, 0, 0, 0, 0, 0, 0}; },
                          "publish the IMU's true readings (no noise, bias or attitude error)");
   sub->add_option("--joint-state-rate-hz", o.joint_state_rate_hz, "JointState publication rate")

@@ -173,7 +173,7 @@ struct Emulator::Io {
   double battery_at_s = -1.0;     // ... and its model time (-1: none yet)
   std::unique_ptr<ros2::Ros2Writer<ros2::Imu>> imu;  // null without an IMU topic
   std::unique_ptr<ImuSensor> imu_sensor;
-  double imu_vx = 0.0, imu_vz = 0.0;  // the body's velocity at the last IMU reading ...
+  double imu_vx = 0.0, imu_vz = 0.0;  // the IMU's velocity at the last reading ...
   double imu_at_s = -1.0;             // ... and its model time (-1: none yet)
   std::ofstream record;
   std::mt19937_64 rng;
@@ -331,7 +331,8 @@ void Emulator::PublishBattery(const ros2::Time& stamp, EmulatorStats* stats) {
 
 void Emulator::PublishImu(const ros2::Time& stamp, EmulatorStats* stats) {
   Io& io = *io_;
-  const double now_s = model_.time_s(), vx = model_.body_vx_mps(), vz = model_.body_vz_mps();
+  const double now_s = model_.time_s();
+  const auto [vx, vz] = model_.body_point_velocity_mps(options_.imu_mount.x_m, options_.imu_mount.z_m);
   const double dt = now_s - io.imu_at_s;
   // The mean acceleration since the last reading; the first reading follows settling, at rest.
   const bool have_last = io.imu_at_s >= 0.0 && dt > 0.0;

@@ -92,13 +92,14 @@ struct EmulatorOptions {
   double battery_voltage_v = 16.8;              // [1, 100], a charged 4S LiPo
   double battery_resistance_ohm = 0.05;         // [0, 1]
   // The IMU: what an attitude filter on a consumer part would publish (imu/data of imu_filter_madgwick),
-  // frame imu_frame_id at the body centre, axes the body's (x forward, z up when level). The body's
-  // acceleration is the change of the model's velocity over the last IMU period (the mean over it, as an
+  // frame imu_frame_id at imu_mount from the body centre, axes the body's (x forward, z up when level). Its
+  // acceleration is the change of its velocity over the last IMU period (the mean over it, as an
   // anti-alias filter averages) and its pitch rate the model's; imu_noise on top, seeded by `seed`. The
   // covariances are the noise's per-sample variances on the diagonal.
   std::string imu_topic;               // "" = no IMU, e.g. "imu/data"
   std::string imu_frame_id = "imu_link";
   double imu_rate_hz = 500.0;          // [1, 2000]
+  ImuMount imu_mount;                  // where the IMU sits, from the body centre (default: at it)
   ImuNoise imu_noise;
   double pose_rate_hz = 100.0;         // [1, 1000]
   double loop_rate_hz = 1000.0;        // commands taken and physics brought to wall-clock time, [50, 10000]

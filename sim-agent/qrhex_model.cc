@@ -369,6 +369,15 @@ double QrhexModel::body_z_m() const {
   return dynamics_.BodyPoint(state_.body, dynamics_.coefficients().centre_body).z;
 }
 
+std::pair<double, double> QrhexModel::body_point_velocity_mps(double x_m, double z_m) const {
+  const detail::BodyState& b = state_.body;
+  const detail::Vec2& centre = dynamics_.coefficients().centre_body;
+  // The point's offset from the centre of mass, in the world; v = v_com + omega x r (planar).
+  const double rx = centre.x + x_m, rz = centre.z + z_m;
+  const double wx = b.cos_pitch * rx - b.sin_pitch * rz, wz = b.sin_pitch * rx + b.cos_pitch * rz;
+  return {b.vx - b.omega * wz, b.vz + b.omega * wx};
+}
+
 double QrhexModel::joint_angle_rad(int leg) const { return state_.legs[leg].shaft_rad + state_.body.pitch; }
 
 double QrhexModel::joint_velocity_radps(int leg) const {

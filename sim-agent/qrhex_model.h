@@ -170,6 +170,8 @@ class QrhexModel {
   double body_vx_mps() const { return state_.body.vx; }    // centre of mass
   double body_vz_mps() const { return state_.body.vz; }
   double pitch_rate_radps() const { return state_.body.omega; }
+  // The world velocity (x, z) of the body point at (x_m, z_m) from the geometric centre, body frame, m/s.
+  std::pair<double, double> body_point_velocity_mps(double x_m, double z_m) const;
   double joint_angle_rad(int leg) const;                   // shaft relative to body, unwrapped
   double joint_velocity_radps(int leg) const;              // its rate
   double joint_effort_nm(int leg) const { return motors_.torque_nm[leg]; }  // motor torque of the last step

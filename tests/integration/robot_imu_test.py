@@ -2,7 +2,8 @@
 emulated QRHex's on-board IMU (sensor_msgs/Imu, consumer-grade noise) and its own pose estimate
 (nav_msgs/Odometry), and gaitopt-robot with imu.backend ros2-imu and mocap.backend ros2-odometry completes
 a study whose cost.height_source is imu. Each stored trial says so, holds no heights, and holds the IMU's
-world-vertical acceleration at 500 Hz on the trial's clock: filtered with a triangle of half-width h it
+world-vertical acceleration at 500 Hz on the trial's clock. The IMU sits 12 cm ahead of and 3 cm above the
+body centre, and the robot's imu.lever_arm_m moves its readings there: filtered with a triangle of half-width h it
 is the second difference (z(t+h) - 2 z(t) + z(t-h)) / h^2 of the emulator's noise-free record of the
 body height, which checks the rotation, the gravity removal and the time base at once. Each trial's speed
 source is odometry. Then the same robot with no pose source at all (mocap.backend none), in operator mode
@@ -26,6 +27,7 @@ BUDGET = 2
 DURATION_S = 4.0
 IMU_RATE_HZ = 500
 H_S = 0.04  # the triangle's half-width
+IMU_POSITION = (0.12, 0.03)  # the emulator's IMU: 12 cm ahead of and 3 cm above the body centre
 
 
 def height_at(record, times, t_unix):
@@ -40,10 +42,12 @@ def main(cluster):
     record_path = os.path.join(cluster.dir, "emulator-record.csv")
     emulator = cluster._spawn("emulator", [cluster.binary("sim-agent/gaitopt-sim"), "emulate", "--record", record_path,
                                            "--seed", "7", "--mocap-message", "odometry", "--pose-topic", "odom",
-                                           "--imu-topic", "imu/data", "--imu-rate-hz", str(IMU_RATE_HZ)])
+                                           "--imu-topic", "imu/data", "--imu-rate-hz", str(IMU_RATE_HZ),
+                                           "--imu-position", f"{IMU_POSITION[0]},{IMU_POSITION[1]}"])
+    lever_arm = [-IMU_POSITION[0], 0.0, -IMU_POSITION[1]]  # from the IMU to the body centre, in the IMU's frame
     config = write_robot_config(cluster, "robot-imu.json", {"backend": "ros2-odometry", "topic": "odom"},
                                 change=lambda c: c.update({"imu": {"backend": "ros2-imu", "topic": "imu/data",
-                                                                   "rate_hz": IMU_RATE_HZ}}))
+                                                                   "rate_hz": IMU_RATE_HZ, "lever_arm_m": lever_arm}}))
     robot = cluster._spawn("robot", [cluster.binary("robot-agent/gaitopt-robot"), "--study", "imu-robot", "--config",
                                      config, "--auto", "--agent-id", "robot-imu", "--outbox",
                                      cluster.outbox_path("robot-imu")])
@@ -53,7 +57,7 @@ def main(cluster):
     cluster.kill(emulator, signal.SIGTERM)
     assert emulator.returncode == 0, "the emulator did not stop cleanly"
     log = cluster.log("robot")
-    for check in ("imu.topic", "imu.orientation", "imu.rate", "imu.stamps"):
+    for check in ("imu.topic", "imu.orientation", "imu.rate", "imu.stamps", "imu.angular_velocity"):
         assert f"check {check} ok" in log, f"the health check did not pass {check}:\n{log[-3000:]}"
 
     starts = {int(m.group(1)): float(m.group(2)) for m in re.finditer(r"trial (\d+): gait started at ([0-9.]+)", log)}
@@ -85,7 +89,9 @@ def main(cluster):
               f"difference: rms {rms(truths):.3f} m/s^2, error rms {rms(errors):.3f} m/s^2 "
               f"({100 * rms(errors) / rms(truths):.1f}%); S {score:.3f}, speed {speed:.3f} m/s")
         assert rms(truths) > 0.5, f"trial {trial_id}: the body barely accelerated ({rms(truths)} m/s^2 rms)"
-        assert rms(errors) < 0.1 * rms(truths), f"trial {trial_id}: the stored acceleration is not the body's"
+        # 8.2-8.5 % measured with the IMU 12 cm off the centre (4.4-6.0 % with it at the centre of mass);
+        # 133-151 % with the same readings and no lever arm.
+        assert rms(errors) < 0.15 * rms(truths), f"trial {trial_id}: the stored acceleration is not the body's"
     listed = cluster.cli_json("trials", "imu-robot")
     assert all(t["height_source"] == "imu" for t in listed["trials"] if t["state"] == "completed"), listed
     speed_sources = cluster.query("SELECT DISTINCT t.speed_source FROM trials t JOIN studies s ON s.id = t.study_id "
