@@ -12,7 +12,8 @@
 // Butterworth high-pass at --highpass Hz), "ends-true" (spectral plus the plain FFT's wrap-around terms
 // from the true heights at the window's ends, which no IMU gives: what those ends decide) and "shortened"
 // (no IMU: the true height's S on the trial stopped --shorten s early, against the whole trial's). --taper
-// hann scores both S with the cost's Hann taper; docs/RESULTS.md "Cost from an IMU" compares them.
+// hann scores both S with the cost's Hann taper; --imu-position X,Z puts the IMU off the body centre and
+// --lever-arm compensates it; docs/RESULTS.md "Cost from an IMU" compares them.
 // Progress on stderr. Run with --help for the options.
 #include <CLI/CLI.hpp>
 
@@ -106,6 +107,14 @@ int main(int argc, char** argv) {
                  "spectral | acceleration | integrate | integrate-detrend | integrate-highpass | ends-true | shortened "
                  "(default spectral)");
   app.add_option("--shorten", shorten_s, "shortened: seconds cut from the end of the trial (default 0.1)");
+  gaitopt::sim::ImuMount mount;
+  bool lever_arm = false;
+  app.add_option_function<std::vector<double>>(
+         "--imu-position", [&mount](const std::vector<double>& at) { mount = {at[0], at[1]}; },
+         "where the IMU sits: X,Z m from the body centre, body frame (default 0,0)")
+      ->expected(2)->delimiter(',');
+  app.add_flag("--lever-arm", lever_arm, "move the IMU's readings to the body centre with its gyroscope (the robot's "
+                                         "imu.lever_arm_m)");
   std::string taper = "none";
   app.add_option("--taper", taper, "cost taper of both S: none (the paper's plain FFT) | hann (default none)");
   CLI11_PARSE(app, argc, argv);
@@ -156,12 +165,13 @@ int main(int argc, char** argv) {
     }
     const gaitopt::Trace& mocap = *captured;
     auto truth = gaitopt::ScoreTrace(mocap, frequency_hz, cost);
-    auto imu = gaitopt::sim::SimulateImu(record->trace, record->pitch_rad, noise, seed + i);
+    auto imu = gaitopt::sim::SimulateImu(record->trace, record->pitch_rad, noise, seed + i, mount);
     if (!truth.ok() || !imu.ok()) {
       ++failed;
       continue;
     }
-    auto accel = gaitopt::sim::VerticalAccelerations(*imu);
+    auto accel = gaitopt::sim::VerticalAccelerations(
+        *imu, lever_arm ? gaitopt::sim::LeverArmToCentre(mount) : gaitopt::Vector3{});
     std::vector<double> t_s;
     for (const auto& sample : *imu) t_s.push_back(sample.t_s);
     gaitopt::Result<double> score = accel.status();
@@ -339,6 +349,8 @@ int main(int argc, char** argv) {
                          {"attitude_noise_sd_rad", noise.attitude_noise_sd_rad}}},
               {"method", method},
               {"taper", gaitopt::TaperName(cost.taper)},
+              {"imu_position_m", {mount.x_m, mount.z_m}},
+              {"lever_arm", lever_arm},
               {"spearman_harmonic_score", Spearman(s_true, s_imu)},
               {"spearman_cost", Spearman(cost_true, cost_imu)},
               {"top10_in_imu_top10", in_imu_top10},
