@@ -15,18 +15,21 @@ Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const Im
   const bool compensate = arm.x != 0.0 || arm.y != 0.0 || arm.z != 0.0;
   std::vector<const ImuReading*> usable;
   usable.reserve(readings.size());
+  std::size_t without_rate = 0;  // with a lever arm: readings dropped for want of an angular velocity
   for (const ImuReading& reading : readings) {
     if (!std::isfinite(reading.stamp_unix_s) || !VerticalAcceleration(reading.orientation, reading.specific_force).ok())
       continue;
-    if (compensate) {
-      const Vector3& w = reading.angular_velocity;
-      if (!reading.has_angular_velocity)
-        return Status::InvalidArgument("imu.lever_arm_m is set but the IMU's readings carry no angular velocity "
-                                       "(angular_velocity_covariance[0] = -1): the lever arm needs the gyroscope");
-      if (!std::isfinite(w.x) || !std::isfinite(w.y) || !std::isfinite(w.z)) continue;
+    const Vector3& w = reading.angular_velocity;
+    if (compensate && (!reading.has_angular_velocity || !std::isfinite(w.x) || !std::isfinite(w.y) || !std::isfinite(w.z))) {
+      ++without_rate;
+      continue;
     }
     usable.push_back(&reading);
   }
+  if (compensate && usable.empty() && without_rate > 0)
+    return Status::InvalidArgument("imu.lever_arm_m is set but none of the IMU's " + std::to_string(without_rate) +
+                                   " reading(s) carries an angular velocity (angular_velocity_covariance[0] = -1, or "
+                                   "not finite): the lever arm needs the gyroscope");
   std::sort(usable.begin(), usable.end(),
             [](const ImuReading* a, const ImuReading* b) { return a->stamp_unix_s < b->stamp_unix_s; });
   std::vector<Vector3> alpha;

@@ -52,7 +52,8 @@ struct ImuWindow {
 // from AngularAccelerations over the usable readings in time order). A reading whose values are not
 // finite or whose orientation is not a rotation counts as missing. Fails with "IMU gap of G s at t = T s
 // (imu.max_gap_s ...)" when readings around a grid point, or the window's edge and the first or last
-// reading, are further apart than max_gap_s, and, with a lever arm, when a reading has no angular velocity.
+// reading, are further apart than max_gap_s; with a lever arm a reading without a (finite) angular velocity
+// is missing too, and when none has one the failure says so.
 Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const ImuWindow& window);
 
 // The mean attitude of the readings stamped in [from_unix_s, to_unix_s] (the standing attitude of a robot

@@ -229,7 +229,8 @@ std::optional<ImuReading> ImuReadingFrom(const ros2::Imu& msg, std::int64_t sour
   reading.orientation = {q.w, q.x, q.y, q.z};
   reading.specific_force = {f.x, f.y, f.z};
   const ros2::Vector3& w = msg.angular_velocity;
-  reading.has_angular_velocity = msg.angular_velocity_covariance[0] != -1.0;
+  reading.has_angular_velocity =
+      msg.angular_velocity_covariance[0] != -1.0 && std::isfinite(w.x) && std::isfinite(w.y) && std::isfinite(w.z);
   reading.angular_velocity = {w.x, w.y, w.z};
   return reading;
 }

@@ -174,6 +174,7 @@ struct Emulator::Io {
   std::unique_ptr<ros2::Ros2Writer<ros2::Imu>> imu;  // null without an IMU topic
   std::unique_ptr<ImuSensor> imu_sensor;
   double imu_vx = 0.0, imu_vz = 0.0;  // the IMU's velocity at the last reading ...
+  double imu_pitch = 0.0;             // ... the body's pitch then ...
   double imu_at_s = -1.0;             // ... and its model time (-1: none yet)
   std::ofstream record;
   std::mt19937_64 rng;
@@ -334,13 +335,16 @@ void Emulator::PublishImu(const ros2::Time& stamp, EmulatorStats* stats) {
   const double now_s = model_.time_s();
   const auto [vx, vz] = model_.body_point_velocity_mps(options_.imu_mount.x_m, options_.imu_mount.z_m);
   const double dt = now_s - io.imu_at_s;
-  // The mean acceleration since the last reading; the first reading follows settling, at rest.
+  // The mean acceleration and the mean pitch rate since the last reading (both sensors average over the
+  // same period, as an IMU's filters do); the first reading follows settling, at rest.
   const bool have_last = io.imu_at_s >= 0.0 && dt > 0.0;
   const double ax = have_last ? (vx - io.imu_vx) / dt : 0.0, az = have_last ? (vz - io.imu_vz) / dt : 0.0;
+  const double pitch_rate = have_last ? (model_.pitch_rad() - io.imu_pitch) / dt : model_.pitch_rate_radps();
   io.imu_vx = vx;
   io.imu_vz = vz;
+  io.imu_pitch = model_.pitch_rad();
   io.imu_at_s = now_s;
-  const ImuSample reading = io.imu_sensor->Read(now_s, ax, az, model_.pitch_rad(), model_.pitch_rate_radps());
+  const ImuSample reading = io.imu_sensor->Read(now_s, ax, az, model_.pitch_rad(), pitch_rate);
   const ImuNoise& noise = options_.imu_noise;
   const double accel_var = std::pow(noise.accel_noise_density, 2) * options_.imu_rate_hz;
   const double gyro_var = std::pow(noise.gyro_noise_density, 2) * options_.imu_rate_hz;

@@ -93,8 +93,8 @@ struct EmulatorOptions {
   double battery_resistance_ohm = 0.05;         // [0, 1]
   // The IMU: what an attitude filter on a consumer part would publish (imu/data of imu_filter_madgwick),
   // frame imu_frame_id at imu_mount from the body centre, axes the body's (x forward, z up when level). Its
-  // acceleration is the change of its velocity over the last IMU period (the mean over it, as an
-  // anti-alias filter averages) and its pitch rate the model's; imu_noise on top, seeded by `seed`. The
+  // acceleration is the change of its velocity over the last IMU period and its rate the change of the
+  // pitch (the means over it, as an IMU's filters average); imu_noise on top, seeded by `seed`. The
   // covariances are the noise's per-sample variances on the diagonal.
   std::string imu_topic;               // "" = no IMU, e.g. "imu/data"
   std::string imu_frame_id = "imu_link";

@@ -112,7 +112,7 @@ int main(int argc, char** argv) {
   app.add_option_function<std::vector<double>>(
          "--imu-position", [&mount](const std::vector<double>& at) { mount = {at[0], at[1]}; },
          "where the IMU sits: X,Z m from the body centre, body frame (default 0,0)")
-      ->expected(2)->delimiter(',');
+      ->expected(2)->delimiter(',')->check(CLI::Range(-0.5, 0.5));
   app.add_flag("--lever-arm", lever_arm, "move the IMU's readings to the body centre with its gyroscope (the robot's "
                                          "imu.lever_arm_m)");
   std::string taper = "none";

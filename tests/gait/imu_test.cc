@@ -97,9 +97,13 @@ TEST(AngularAccelerations, AreCentralDifferencesOverUnevenStampsAndOneSidedAtThe
     EXPECT_NEAR(a.y, -3.0, 1e-12);
     EXPECT_EQ(a.z, 0.0);
   }
-  // Three readings at one stamp: the span is zero and the previous value stands.
-  const std::vector<Vector3> repeated = AngularAccelerations({1.0, 1.0, 1.0}, {{0, 0, 0}, {1, 1, 1}, {2, 2, 2}});
-  EXPECT_EQ(repeated[1].x, 0.0);
+  // Three readings at one stamp: the middle one's span is zero and the previous value stands.
+  const std::vector<Vector3> repeated =
+      AngularAccelerations({0.0, 0.1, 0.1, 0.1, 0.2}, {{0, 0, 0}, {1, 1, 1}, {2, 2, 2}, {3, 3, 3}, {4, 4, 4}});
+  EXPECT_NEAR(repeated[1].x, 20.0, 1e-9);  // (2 - 0) / 0.1
+  EXPECT_EQ(repeated[2].x, repeated[1].x);
+  EXPECT_NEAR(repeated[3].x, 20.0, 1e-9);  // (4 - 2) / 0.1
+  EXPECT_TRUE(AngularAccelerations({1.0, 1.0, 1.0}, {{0, 0, 0}, {1, 1, 1}, {2, 2, 2}})[1].x == 0.0);
   EXPECT_TRUE(AngularAccelerations({1.0}, {{1, 2, 3}})[0].x == 0.0);
 }
 

@@ -89,9 +89,9 @@ def main(cluster):
               f"difference: rms {rms(truths):.3f} m/s^2, error rms {rms(errors):.3f} m/s^2 "
               f"({100 * rms(errors) / rms(truths):.1f}%); S {score:.3f}, speed {speed:.3f} m/s")
         assert rms(truths) > 0.5, f"trial {trial_id}: the body barely accelerated ({rms(truths)} m/s^2 rms)"
-        # 8.2-8.5 % measured with the IMU 12 cm off the centre (4.4-6.0 % with it at the centre of mass);
-        # 133-151 % with the same readings and no lever arm.
-        assert rms(errors) < 0.15 * rms(truths), f"trial {trial_id}: the stored acceleration is not the body's"
+        # 5.5-6.1 % measured with the IMU 12 cm off the centre (4.8-5.4 % with it at the centre); 133-151 %
+        # with the same readings and no lever arm.
+        assert rms(errors) < 0.1 * rms(truths), f"trial {trial_id}: the stored acceleration is not the body's"
     listed = cluster.cli_json("trials", "imu-robot")
     assert all(t["height_source"] == "imu" for t in listed["trials"] if t["state"] == "completed"), listed
     speed_sources = cluster.query("SELECT DISTINCT t.speed_source FROM trials t JOIN studies s ON s.id = t.study_id "

@@ -159,11 +159,26 @@ TEST(BuildImuTrace, MovesAnOffCentreImusAccelerationToTheBodyCentreWithTheLeverA
   // What remains is the angular acceleration's error, a central difference of gyroscope readings 2-4 ms
   // apart at jittered stamps (0.067 m/s^2 at worst, 2 % of the signal).
   EXPECT_LT(worst_error(*centre), 0.1);
-  // Without the gyroscope the lever arm cannot be applied, and the trial says why.
+  // A reading without the gyroscope's rate (before the gait, or a NaN one inside it) is missing: the gap
+  // check judges the gait.
+  std::sort(readings.begin(), readings.end(),
+            [](const ImuReading& a, const ImuReading& b) { return a.stamp_unix_s < b.stamp_unix_s; });
+  readings[10].has_angular_velocity = false;  // 80 ms before the gait
+  readings[500].angular_velocity.y = std::numeric_limits<double>::quiet_NaN();
+  Result<ImuTrace> patchy = BuildImuTrace(readings, {kStart, 2.0, 500.0, 0.02, {-mount.x, -mount.y, -mount.z}});
+  ASSERT_TRUE(patchy.ok()) << patchy.message();
+  EXPECT_LT(worst_error(*patchy), 0.1);
+  for (std::size_t k = 480; k < 520; ++k) readings[k].has_angular_velocity = false;  // 80 ms without a rate
+  Result<ImuTrace> gap = BuildImuTrace(readings, {kStart, 2.0, 500.0, 0.02, {-mount.x, -mount.y, -mount.z}});
+  ASSERT_FALSE(gap.ok());
+  EXPECT_NE(gap.message().find("IMU gap"), std::string::npos) << gap.message();
+  // Without the gyroscope at all the lever arm cannot be applied, and the trial says why.
   for (ImuReading& reading : readings) reading.has_angular_velocity = false;
   Result<ImuTrace> blind = BuildImuTrace(readings, {kStart, 2.0, 500.0, 0.02, {-mount.x, -mount.y, -mount.z}});
   ASSERT_FALSE(blind.ok());
-  EXPECT_NE(blind.message().find("imu.lever_arm_m is set but the IMU's readings carry no angular velocity"), std::string::npos)
+  EXPECT_NE(blind.message().find("imu.lever_arm_m is set but none of the IMU's " + std::to_string(readings.size()) +
+                                 " reading(s) carries an angular velocity"),
+            std::string::npos)
       << blind.message();
 }
 

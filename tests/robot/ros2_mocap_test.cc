@@ -214,6 +214,10 @@ TEST(Ros2Imu, ReadingsCarryTheOrientationAndSpecificForceOfOrientedMessages) {
   wire::ros2::Imu no_gyro = msg;  // a driver without a gyroscope marks its rate unknown
   no_gyro.angular_velocity_covariance[0] = -1.0;
   EXPECT_FALSE(ImuReadingFrom(no_gyro, 7)->has_angular_velocity);
+  no_gyro = msg;  // a rate that is not a number is no rate, though the reading keeps its acceleration
+  no_gyro.angular_velocity.x = std::numeric_limits<double>::quiet_NaN();
+  ASSERT_TRUE(ImuReadingFrom(no_gyro, 7).has_value());
+  EXPECT_FALSE(ImuReadingFrom(no_gyro, 7)->has_angular_velocity);
   msg.header.stamp = {0, 0};
   EXPECT_DOUBLE_EQ(ImuReadingFrom(msg, 2'500'000'000)->stamp_unix_s, 2.5);  // the DDS source time
   // A raw driver marks the orientation it does not estimate; an acceleration may be missing too.

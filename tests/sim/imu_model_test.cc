@@ -89,6 +89,32 @@ TEST(SimulatedImu, AnOffCentreImuGivesTheCentresAccelerationOnceItsLeverArmIsCom
   EXPECT_LT(compensated_error, 0.05 * signal);  // 3.6 % measured
 }
 
+// The emulator's IMU moves with the body point at its mount: that point's velocity is the change of its
+// position (the geometric centre plus the rotated mount) over one step, here with the centre of mass 3 cm
+// ahead of the geometric centre.
+TEST(QrhexModel, BodyPointVelocityIsTheChangeOfThePointsPositionOverAStep) {
+  ModelParams params;
+  params.com_offset_x_m = 0.03;
+  QrhexModel model{params};
+  ASSERT_TRUE(model.Start({BoundGait(3.4, 0.5, 1.4, 0.3), 4.0, 100.0}).ok());
+  const ImuMount mount{0.15, 0.04};
+  const double dt = params.dt_s;
+  double worst = 0.0, speed = 0.0;
+  for (double t = 1.0; t < 3.0; t += 0.0573) {
+    model.Advance(t);
+    const auto [x0, z0] = MountPosition(mount, model.body_x_m(), model.body_z_m(), model.pitch_rad());
+    model.Advance(model.time_s() + dt);
+    const auto [x1, z1] = MountPosition(mount, model.body_x_m(), model.body_z_m(), model.pitch_rad());
+    // Semi-implicit Euler moves the positions with the step's new velocities.
+    const auto [vx, vz] = model.body_point_velocity_mps(mount.x_m, mount.z_m);
+    worst = std::max({worst, std::abs((x1 - x0) / dt - vx), std::abs((z1 - z0) / dt - vz)});
+    speed = std::max({speed, std::abs(vx), std::abs(vz)});
+  }
+  ASSERT_GT(speed, 0.3);
+  // What remains is the rotation's curvature over one step, omega^2 r dt.
+  EXPECT_LT(worst, 2e-3) << "fastest point velocity " << speed;
+}
+
 TEST(SimulatedImu, AtRestNoseUpItReadsGravityInTheBodyFrameAndNoVerticalAcceleration) {
   Trace still;
   still.sample_rate_hz = 200.0;
