@@ -39,9 +39,10 @@ Result<sim::TrialRecord> RunImuTrial(const gaitopt::StudyConfig& config, const s
   record->trace = std::move(coarse).value();
   record->trace = gap.FinishTrial(*record, spec);
 
-  Result<std::vector<sim::ImuSample>> readings = sim::SimulateImu(centre, record->pitch_rad, imu.noise, imu_seed);
+  Result<std::vector<sim::ImuSample>> readings = sim::SimulateImu(centre, record->pitch_rad, imu.noise, imu_seed, imu.mount);
   if (!readings.ok()) return record;
-  Result<std::vector<double>> accel = sim::VerticalAccelerations(*readings);
+  Result<std::vector<double>> accel =
+      sim::VerticalAccelerations(*readings, imu.lever_arm ? sim::LeverArmToCentre(imu.mount) : Vector3{});
   Result<GaitMetrics> captured = ScoreTrace(record->trace, spec.gait.frequency_hz, config.cost);
   if (!accel.ok() || !captured.ok()) return record;
   std::vector<double> t_s;

@@ -39,6 +39,8 @@ struct Trial {
 struct ImuScoring {
   double rate_hz = 500.0;
   sim::ImuNoise noise;
+  sim::ImuMount mount;     // where the IMU sits on the body (default: the body centre)
+  bool lever_arm = false;  // move its readings to the centre with its gyroscope (a robot's imu.lever_arm_m)
 };
 
 // Runs the study's gait at point on params (on the robot `gap` when not null, which it advances: battery,

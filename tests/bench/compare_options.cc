@@ -87,6 +87,12 @@ void AddOptions(CLI::App& app, Settings& settings) {
       ->default_val(settings.imu.noise.attitude_offset_sd_rad);
   app.add_option("--imu-attitude-noise", settings.imu.noise.attitude_noise_sd_rad, "imu: attitude error per sample, rad")
       ->default_val(settings.imu.noise.attitude_noise_sd_rad);
+  app.add_option_function<std::vector<double>>(
+         "--imu-position", [&settings](const std::vector<double>& at) { settings.imu.mount = {at[0], at[1]}; },
+         "imu: where the IMU sits, X,Z m from the body centre, body frame (default 0,0)")
+      ->expected(2)->delimiter(',')->check(CLI::Range(-0.5, 0.5));
+  app.add_flag("--imu-lever-arm", settings.imu.lever_arm,
+               "imu: move the IMU's readings to the body centre with its gyroscope (a robot's imu.lever_arm_m)");
   app.add_option("--svg", settings.svg_path, "SVG of cumulative regret")->default_val(settings.svg_path);
   app.add_option("--json", settings.json_path, "write every number as JSON to this file");
 }
