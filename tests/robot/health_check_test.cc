@@ -160,16 +160,21 @@ TEST(HealthCheck, AConfiguredBatteryMustPublishReadingsAtItsRate) {
   EXPECT_NE(Find(report, "battery.topic").detail.find("rt/battery_state: no publisher matched"), std::string::npos);
 }
 
+// A ros2-imu back end at 500 Hz, and a second of healthy readings from it.
+void WithImu(RobotConfig* config, DriverObservation* seen) {
+  config->imu.backend = ImuBackend::kRos2Imu;
+  config->imu.rate_hz = 500.0;
+  seen->imu_configured = true;
+  seen->imu = {"rt/imu/data", 1};
+  seen->imu_messages = 600;
+  seen->imu_readings = 500;
+  seen->imu_ages_s.assign(500, 0.002);
+}
+
 TEST(HealthCheck, AConfiguredImuMustPublishOrientedReadingsAtItsRate) {
   RobotConfig config = Config();
-  config.imu.backend = ImuBackend::kRos2Imu;
-  config.imu.rate_hz = 500.0;
   DriverObservation seen = Healthy();
-  seen.imu_configured = true;
-  seen.imu = {"rt/imu/data", 1};
-  seen.imu_messages = 600;
-  seen.imu_readings = 500;
-  seen.imu_ages_s.assign(500, 0.002);
+  WithImu(&config, &seen);
   HealthReport report = EvaluateDrivers(seen, config);
   EXPECT_TRUE(report.ok()) << report.Format();
   // A raw driver: messages arrive, none with an orientation.
@@ -190,14 +195,8 @@ TEST(HealthCheck, AConfiguredImuMustPublishOrientedReadingsAtItsRate) {
 
 TEST(HealthCheck, ALeverArmNeedsTheGyroscopesRate) {
   RobotConfig config = Config();
-  config.imu.backend = ImuBackend::kRos2Imu;
-  config.imu.rate_hz = 500.0;
   DriverObservation seen = Healthy();
-  seen.imu_configured = true;
-  seen.imu = {"rt/imu/data", 1};
-  seen.imu_messages = 600;
-  seen.imu_readings = 500;
-  seen.imu_ages_s.assign(500, 0.002);
+  WithImu(&config, &seen);
   // At the centre the gyroscope is not needed, and not checked.
   EXPECT_EQ(EvaluateDrivers(seen, config).Failures(), "");
   config.imu.lever_arm_m = {-0.12, 0.0, -0.03};
