@@ -22,6 +22,7 @@ struct Quaternion {
 
 struct Vector3 {
   double x = 0.0, y = 0.0, z = 0.0;
+  bool IsZero() const { return x == 0.0 && y == 0.0 && z == 0.0; }
 };
 
 // The specific force at a point P rigidly attached to the IMU, from the IMU's reading: lever_arm is the

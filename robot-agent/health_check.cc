@@ -192,7 +192,7 @@ HealthReport EvaluateDrivers(const DriverObservation& seen, const RobotConfig& c
       if (seen.imu_gyro_readings < seen.imu_readings)
         out.push_back({"imu.angular_velocity", false,
                        std::to_string(seen.imu_readings - seen.imu_gyro_readings) + " of " + std::to_string(seen.imu_readings) +
-                           " reading(s) without an angular velocity (angular_velocity_covariance[0] = -1): imu.lever_arm_m "
+                           " reading(s) without an angular velocity (angular_velocity_covariance[0] = -1, or not finite): imu.lever_arm_m "
                            "needs the gyroscope; publish it, or measure heights at the IMU with lever_arm_m [0, 0, 0]"});
       else
         out.push_back({"imu.angular_velocity", true, "every reading has one, for imu.lever_arm_m"});

@@ -12,7 +12,7 @@ Result<ImuTrace> BuildImuTrace(const std::vector<ImuReading>& readings, const Im
   const long samples = std::lround(window.duration_s * window.sample_rate_hz);
   if (!(window.sample_rate_hz > 0.0) || samples < 1) return Status::InvalidArgument("IMU window holds no samples");
   const Vector3& arm = window.lever_arm_m;
-  const bool compensate = arm.x != 0.0 || arm.y != 0.0 || arm.z != 0.0;
+  const bool compensate = !arm.IsZero();
   std::vector<const ImuReading*> usable;
   usable.reserve(readings.size());
   std::size_t without_rate = 0;  // with a lever arm: readings dropped for want of an angular velocity

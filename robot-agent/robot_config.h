@@ -132,7 +132,7 @@ struct ImuConfig {
   // angular velocity and its rate of change (gait/imu.h SpecificForceAt), so the driver must publish the
   // angular velocity. Each component in [-2, 2] m.
   Vector3 lever_arm_m;
-  bool HasLeverArm() const { return lever_arm_m.x != 0.0 || lever_arm_m.y != 0.0 || lever_arm_m.z != 0.0; }
+  bool HasLeverArm() const { return !lever_arm_m.IsZero(); }
 };
 const char* ImuBackendName(ImuBackend backend);  // "none", "ros2-imu"
 

@@ -139,7 +139,7 @@ Result<Trace> CaptureOf(const Trace& fine, double capture_rate_hz) {
 }
 
 Result<std::vector<double>> VerticalAccelerations(const std::vector<ImuSample>& samples, const Vector3& lever_arm) {
-  const bool compensate = lever_arm.x != 0.0 || lever_arm.y != 0.0 || lever_arm.z != 0.0;
+  const bool compensate = !lever_arm.IsZero();
   std::vector<Vector3> alpha;
   if (compensate) {
     std::vector<double> t(samples.size());
